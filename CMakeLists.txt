@@ -1,0 +1,37 @@
+cmake_minimum_required(VERSION 3.20)
+project(cohpack VERSION 0.1 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(COHPACK_BUILD_TESTS "Build the Catch2 tests" ON)
+option(COHPACK_BUILD_BENCH "Build the benchmarks" ON)
+option(COHPACK_WERROR "Treat warnings as errors" OFF)
+
+add_compile_options(-Wall -Wextra)
+if(COHPACK_WERROR)
+  add_compile_options(-Werror)
+endif()
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(tomlplusplus REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(OpenMP)
+
+add_subdirectory(sim)
+if(EXISTS ${PROJECT_SOURCE_DIR}/viz/CMakeLists.txt)
+  add_subdirectory(viz)
+endif()
+add_subdirectory(app)
+
+if(COHPACK_BUILD_TESTS)
+  enable_testing()
+  find_package(Catch2 2 REQUIRED)
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,184 @@
+// cohpack command line: parses arguments, calls sim/ (and viz/), maps errors to exit codes.
+//   0 success; 2 bad input; 3 numerical failure; 4 output cannot be written; 130 interrupted.
+#include <atomic>
+#include <csignal>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include <CLI/CLI.hpp>
+
+#include "sim/check.hpp"
+#include "sim/fileio.hpp"
+#include "sim/run.hpp"
+#include "sim/state_io.hpp"
+
+namespace {
+
+using namespace cohpack;
+
+enum ExitCode : int { kOk = 0, kBadInput = 2, kNumerical = 3, kOutput = 4, kInterrupted = 130 };
+
+std::atomic<bool> g_interrupt{false};
+extern "C" void on_signal(int) {
+  g_interrupt.store(true);
+}
+
+std::string hms(double seconds) {
+  if (!(seconds < 1e9)) return "--:--:--";
+  const long s = long(seconds);
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%02ld:%02ld:%02ld", s / 3600, (s / 60) % 60, s % 60);
+  return buf;
+}
+
+// Prints progress and keeps the same lines in OUT/log.txt.
+class ConsoleObserver : public RunObserver {
+ public:
+  explicit ConsoleObserver(std::ostream* log) : log_(log) {}
+  void say(const std::string& line) {
+    std::cout << line << std::endl;
+    if (log_) *log_ << line << std::endl;
+  }
+  void on_progress(const Progress& p) override {
+    char buf[320];
+    std::snprintf(buf, sizeof buf,
+                  "t = %.4e s (%5.1f%%)  %.3g steps/s  %.3g particle-steps/s  ETA %s  "
+                  "KE %.3e J  <|v|> %.3e m/s  contacts %zu  max d/R %.2e",
+                  p.time, 100.0 * p.time / p.t_end, p.steps_per_second, p.particle_steps_per_second,
+                  hms(p.eta_seconds).c_str(), p.kinetic_energy, p.mean_speed, p.contacts,
+                  p.max_overlap_ratio);
+    say(buf);
+  }
+
+ private:
+  std::ostream* log_;
+};
+
+Scene load(const std::string& file, const std::vector<std::string>& sets) {
+  return load_scene(file, sets);
+}
+
+int cmd_check(const std::string& file, const std::vector<std::string>& sets) {
+  const Scene scene = load(file, sets);
+  const InitialBed bed = make_initial_bed(scene);
+  const CheckReport rep = check_scene(scene, bed.box.lz, bed.radii.mean, bed.radii.min,
+                                      bed.radii.max, bed.state.size());
+  std::cout << "scene " << scene.file.string() << " (run " << scene.run.name
+            << "): " << to_string(scene.contact.model) << ", cohesion "
+            << to_string(scene.contact.cohesion) << ", van der Waals "
+            << (scene.contact.van_der_waals ? "on" : "off") << ", rolling "
+            << to_string(scene.contact.rolling) << ", " << bed.state.size() << " particles ("
+            << to_string(scene.particles.distribution) << ")\n";
+  for (const CheckRow& r : rep.rows) {
+    char buf[256];
+    std::snprintf(buf, sizeof buf, "  %-48s %14.6g %-15s %s", r.name.c_str(), r.value,
+                  r.unit.c_str(), r.note.c_str());
+    std::cout << buf << "\n";
+  }
+  for (const std::string& w : rep.warnings) std::cout << "warning: " << w << "\n";
+  return kOk;
+}
+
+int cmd_run(const std::string& file, const std::vector<std::string>& sets,
+            const std::string& out_arg, int threads) {
+  Scene scene = load(file, sets);
+  if (threads > 0) scene.run.threads = threads;
+  // Everything that can fail on input happens before anything is written.
+  const InitialBed bed = make_initial_bed(scene);
+  const std::filesystem::path out = output_dir(scene, out_arg);
+  ensure_directory(out);
+  write_file_atomic(out / "scene.toml", scene.resolved_toml);
+  std::ofstream log(out / "log.txt");
+  ConsoleObserver console(log ? &log : nullptr);
+  {
+    char buf[256];
+    std::snprintf(buf, sizeof buf,
+                  "%zu particles (%s): radius mean %.6g m, std %.4g m, min %.6g m, max %.6g m; "
+                  "box %.6g x %.6g x %.6g m",
+                  bed.state.size(), to_string(scene.particles.distribution), bed.radii.mean,
+                  bed.radii.std, bed.radii.min, bed.radii.max, bed.box.lx, bed.box.ly, bed.box.lz);
+    console.say(buf);
+  }
+  System sys(solver_params(scene, bed.box), bed.state);
+  {
+    char buf[512];
+    std::snprintf(buf, sizeof buf, "run %s -> %s  (dt %g s, t_end %g s, skin %g m, %s)",
+                  scene.run.name.c_str(), out.string().c_str(), scene.run.dt, scene.run.t_end,
+                  sys.params().skin, to_string(scene.contact.model));
+    console.say(buf);
+  }
+
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  RunOptions opts;
+  opts.interrupt = &g_interrupt;
+  const RunResult res = run_simulation(scene, sys, console, opts);
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
+
+  write_state_csv(out / "final_state.csv", sys.state());
+  const nlohmann::json summary = run_summary(scene, bed, sys, res);
+  write_file_atomic(out / "summary.json", summary.dump(2) + "\n");
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "stopped: %s (%s); %lld steps in %.1f s, %.3g particle-steps/s",
+                to_string(res.stop), res.message.c_str(), (long long)res.steps, res.wall_seconds,
+                res.particle_steps_per_second);
+  console.say(buf);
+  switch (res.stop) {
+    case StopReason::Interrupted:
+      return kInterrupted;
+    case StopReason::Failed:
+      return kNumerical;
+    default:
+      return kOk;
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"cohpack: DEM packing of cohesive micro-sized particles"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "cohpack 0.1");
+
+  std::string scene_file, out_dir;
+  std::vector<std::string> sets;
+  int threads = 0;
+
+  CLI::App* run = app.add_subcommand("run", "run a scene: settle the bed and write its outputs");
+  run->add_option("scene", scene_file, "scene file (TOML)")->required();
+  run->add_option("--out,-o", out_dir, "output folder (default: [output] dir, else out/<name>)");
+  run->add_option("--set", sets, "override a scene value: section.key=TOML value")
+      ->type_name("KEY=VALUE");
+  run->add_option("--threads", threads, "solver threads (overrides [run] threads)")
+      ->check(CLI::Range(1, 1024));
+
+  CLI::App* check = app.add_subcommand("check", "validate a scene and print derived quantities");
+  check->add_option("scene", scene_file, "scene file (TOML)")->required();
+  check->add_option("--set", sets, "override a scene value: section.key=TOML value")
+      ->type_name("KEY=VALUE");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);
+    return code == 0 ? 0 : kBadInput;
+  }
+
+  try {
+    if (*run) return cmd_run(scene_file, sets, out_dir, threads);
+    if (*check) return cmd_check(scene_file, sets);
+  } catch (const SceneError& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return kBadInput;
+  } catch (const InputError& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return kBadInput;
+  } catch (const OutputError& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return kOutput;
+  }
+  return kBadInput;
+}

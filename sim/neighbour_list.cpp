@@ -1,0 +1,93 @@
+#include "sim/neighbour_list.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace cohpack {
+
+void NeighbourList::build(const State& s, const Box& box) {
+  const std::size_t N = s.size();
+  const double R_max = s.max_radius();
+  const double cell = std::max(2.0 * R_max + reach_ + skin_, 1e-12);
+  const auto cells_along = [cell](double L) { return std::max(1, int(std::floor(L / cell))); };
+  const int nx = cells_along(box.lx), ny = cells_along(box.ly), nz = cells_along(box.lz);
+  const double hx = box.lx / nx, hy = box.ly / ny, hz = box.lz / nz;
+  const auto index_along = [](double x, double h, int n) {
+    return std::clamp(int(std::floor(x / h)), 0, n - 1);
+  };
+
+  // Counting sort of particles into cells: contiguous, ascending index within each cell.
+  std::vector<std::uint32_t> cell_of(N);
+  cell_start_.assign(std::size_t(nx) * ny * nz + 1, 0);
+  for (std::size_t i = 0; i < N; ++i) {
+    const Vec3& p = s.x[i];
+    const int c = (index_along(p.z(), hz, nz) * ny + index_along(p.y(), hy, ny)) * nx +
+                  index_along(p.x(), hx, nx);
+    cell_of[i] = std::uint32_t(c);
+    ++cell_start_[c + 1];
+  }
+  for (std::size_t c = 1; c < cell_start_.size(); ++c) cell_start_[c] += cell_start_[c - 1];
+  cell_items_.resize(N);
+  {
+    std::vector<std::uint32_t> fill(cell_start_.begin(), cell_start_.end() - 1);
+    for (std::size_t i = 0; i < N; ++i) cell_items_[fill[cell_of[i]]++] = std::uint32_t(i);
+  }
+
+  std::vector<std::uint32_t> new_start(N + 1, 0), new_j;
+  std::vector<Vec3> new_xi;
+  new_j.reserve(j.size() + N);
+  new_xi.reserve(j.size() + N);
+  const bool carry = start.size() == N + 1;
+  std::vector<std::uint32_t> mine;
+  for (std::size_t i = 0; i < N; ++i) {
+    const Vec3& p = s.x[i];
+    const int cx = cell_of[i] % nx, cy = (cell_of[i] / nx) % ny, cz = cell_of[i] / (nx * ny);
+    mine.clear();
+    for (int dz = -1; dz <= 1; ++dz) {
+      const int z = cz + dz;
+      if (z < 0 || z >= nz) continue;
+      for (int dy = -1; dy <= 1; ++dy) {
+        const int y = cy + dy;
+        if (y < 0 || y >= ny) continue;
+        for (int dx = -1; dx <= 1; ++dx) {
+          const int x = cx + dx;
+          if (x < 0 || x >= nx) continue;
+          const int c = (z * ny + y) * nx + x;
+          for (std::uint32_t k = cell_start_[c]; k < cell_start_[c + 1]; ++k) {
+            const std::uint32_t other = cell_items_[k];
+            if (other <= i) continue;
+            const double cut = s.R[i] + s.R[other] + reach_ + skin_;
+            if ((s.x[other] - p).squaredNorm() < cut * cut) mine.push_back(other);
+          }
+        }
+      }
+    }
+    std::sort(mine.begin(), mine.end());
+    for (std::uint32_t other : mine) {
+      Vec3 h = Vec3::Zero();
+      if (carry) {
+        const auto first = j.begin() + start[i], last = j.begin() + start[i + 1];
+        const auto it = std::lower_bound(first, last, other);
+        if (it != last && *it == other) h = xi[std::size_t(it - j.begin())];
+      }
+      new_j.push_back(other);
+      new_xi.push_back(h);
+    }
+    new_start[i + 1] = std::uint32_t(new_j.size());
+  }
+  start = std::move(new_start);
+  j = std::move(new_j);
+  xi = std::move(new_xi);
+  x_at_build_ = s.x;
+  ++builds_;
+}
+
+bool NeighbourList::needs_rebuild(const State& s) const {
+  if (x_at_build_.size() != s.size()) return true;
+  const double limit2 = 0.25 * skin_ * skin_;
+  for (std::size_t i = 0; i < s.size(); ++i)
+    if ((s.x[i] - x_at_build_[i]).squaredNorm() > limit2) return true;
+  return false;
+}
+
+}  // namespace cohpack

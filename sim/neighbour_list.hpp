@@ -1,0 +1,43 @@
+#pragma once
+// Linked cells + Verlet half list (j > i) with a skin, stored as contiguous CSR arrays. The
+// tangential history of each pair sits beside its entry and is carried over at every rebuild.
+#include <cstdint>
+#include <vector>
+
+#include "sim/state.hpp"
+
+namespace cohpack {
+
+struct Box {
+  double lx = 0, ly = 0, lz = 0;  // the walls are the faces of [0,lx] x [0,ly] x [0,lz] [m]
+};
+
+class NeighbourList {
+ public:
+  // reach: extra surface gap that must be listed (the vdW cut-off, or 0) [m]; skin [m].
+  void configure(double reach, double skin) {
+    reach_ = reach;
+    skin_ = skin;
+  }
+  // Rebuild from the current positions, keeping the history of pairs that stay listed.
+  void build(const State& s, const Box& box);
+  // True once any particle has moved more than half the skin since the last build.
+  bool needs_rebuild(const State& s) const;
+
+  std::size_t pair_count() const { return j.size(); }
+  std::int64_t builds() const { return builds_; }
+  double skin() const { return skin_; }
+  double reach() const { return reach_; }
+
+  std::vector<std::uint32_t> start;  // entries of particle i: [start[i], start[i+1])
+  std::vector<std::uint32_t> j;      // partner index (> i)
+  std::vector<Vec3> xi;              // tangential history of the pair [m]
+
+ private:
+  double reach_ = 0, skin_ = 0;
+  std::int64_t builds_ = 0;
+  std::vector<Vec3> x_at_build_;
+  std::vector<std::uint32_t> cell_start_, cell_items_;
+};
+
+}  // namespace cohpack

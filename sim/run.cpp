@@ -1,0 +1,258 @@
+#include "sim/run.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <sstream>
+
+#include <toml++/toml.h>
+
+#include "sim/fileio.hpp"
+#include "sim/state_io.hpp"
+
+namespace cohpack {
+
+const char* to_string(StopReason r) {
+  switch (r) {
+    case StopReason::TEnd:
+      return "t_end";
+    case StopReason::Settled:
+      return "settled";
+    case StopReason::Interrupted:
+      return "interrupted";
+    case StopReason::Failed:
+      return "failed";
+  }
+  return "?";
+}
+
+SolverParams solver_params(const Scene& scene, const Box& box) {
+  SolverParams p;
+  p.dt = scene.run.dt;
+  p.gravity = scene.gravity;
+  p.box = box;
+  p.material = scene.material;
+  p.normal = scene.contact.model;
+  p.v_ch = scene.contact.characteristic_velocity;
+  p.sjkr = scene.contact.cohesion == Cohesion::Sjkr;
+  p.k_coh = scene.contact.cohesion_energy_density;
+  p.vdw = scene.contact.van_der_waals;
+  p.vdw_params = {scene.contact.hamaker, scene.contact.h_min, scene.contact.vdw_cutoff};
+  p.rolling = scene.contact.rolling == Rolling::Cdt;
+  p.wall_sjkr = scene.walls.cohesion;
+  p.wall_vdw = scene.walls.van_der_waals;
+  p.skin = scene.run.skin.value_or(0.0);
+  return p;
+}
+
+namespace {
+std::string fmt(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+}  // namespace
+
+InitialBed make_initial_bed(const Scene& scene) {
+  InitialBed bed;
+  bed.box.lx = scene.box.lx;
+  bed.box.ly = scene.box.ly;
+  const std::string file = scene.file.string();
+  if (scene.particles.initial_state) {
+    bed.state = read_state_csv(*scene.particles.initial_state, scene.material.density);
+    if (scene.particles.count > 0 && std::size_t(scene.particles.count) != bed.state.size())
+      throw SceneError(file, 0, "particles.count", std::to_string(scene.particles.count),
+                       "the number of rows in " + scene.particles.initial_state->string() + " (" +
+                           std::to_string(bed.state.size()) + ")");
+    bed.radii = radius_stats(bed.state.R);
+    bed.box.lz = scene.box.lz ? *scene.box.lz
+                              : box_height_for_porosity(bed.state.R, bed.box.lx, bed.box.ly,
+                                                        *scene.box.initial_porosity);
+    for (std::size_t i = 0; i < bed.state.size(); ++i) {
+      const Vec3& x = bed.state.x[i];
+      const double R = bed.state.R[i];
+      if (x.x() < R || x.y() < R || x.z() < R || x.x() > bed.box.lx - R || x.y() > bed.box.ly - R ||
+          x.z() > bed.box.lz - R)
+        throw InputError(
+            scene.particles.initial_state->string() + ": particle id " +
+            std::to_string(bed.state.id[i]) + " at (" + fmt(x.x()) + ", " + fmt(x.y()) + ", " +
+            fmt(x.z()) + ") is not inside the box with its radius " + fmt(R) + " (box " +
+            fmt(bed.box.lx) + " x " + fmt(bed.box.ly) + " x " + fmt(bed.box.lz) + " m)");
+    }
+    return bed;
+  }
+  Rng rng(scene.run.seed);
+  const std::vector<double> radii = draw_radii(scene.particles, rng);
+  bed.radii = radius_stats(radii);
+  bed.box.lz = scene.box.lz ? *scene.box.lz
+                            : box_height_for_porosity(radii, bed.box.lx, bed.box.ly,
+                                                      *scene.box.initial_porosity);
+  try {
+    bed.state = insert_random(radii, bed.box, scene.material.density, rng);
+  } catch (const InsertionError& e) {
+    if (scene.box.initial_porosity)
+      throw SceneError(file, 0, "box.initial_porosity", fmt(*scene.box.initial_porosity),
+                       std::string("a looser bed: ") + e.what() +
+                           " (random placement fills at most ~0.35 of the volume, so "
+                           "initial_porosity should be >= ~0.65)");
+    throw SceneError(file, 0, "box.lz", fmt(*scene.box.lz),
+                     std::string("a taller box: ") + e.what());
+  }
+  bed.inserted = true;
+  return bed;
+}
+
+RunResult run_simulation(const Scene& scene, System& sys, RunObserver& observer,
+                         const RunOptions& options) {
+  using clock = std::chrono::steady_clock;
+  const auto t0 = clock::now();
+  const double dt = scene.run.dt;
+  const std::int64_t first_step = sys.steps();
+  const std::int64_t last_step = std::int64_t(std::llround(scene.run.t_end / dt));
+  const std::int64_t frame_steps =
+      scene.output.every > 0 ? std::max<std::int64_t>(1, std::llround(scene.output.every / dt)) : 0;
+  const std::int64_t settle_every = std::max<std::int64_t>(1, scene.run.settle_check_every);
+  const double N = double(sys.state().size());
+
+  int frame = 0;
+  const auto emit = [&](bool final) {
+    Snapshot snap;
+    snap.frame = frame++;
+    snap.time = sys.time();
+    snap.step = sys.steps();
+    snap.final = final;
+    snap.state = &sys.state();
+    snap.contacts = &sys.contacts();
+    snap.box = sys.params().box;
+    snap.params = &sys.params();
+    observer.on_frame(snap);
+  };
+  // Frames need the contact list of the last force evaluation: record it at frame steps only.
+  sys.set_record_contacts(true);
+  sys.compute_forces();
+  emit(false);
+  sys.set_record_contacts(false);
+
+  RunResult res;
+  bool armed = false;  // the settle test starts once the bed has moved
+  auto last_report = t0;
+  std::int64_t last_report_step = sys.steps();
+  while (true) {
+    if (sys.steps() >= last_step) {
+      res.stop = StopReason::TEnd;
+      res.message = "reached t_end = " + fmt(scene.run.t_end) + " s";
+      break;
+    }
+    if (options.interrupt && options.interrupt->load()) {
+      res.stop = StopReason::Interrupted;
+      res.message = "interrupted by a signal";
+      break;
+    }
+    const std::int64_t next = sys.steps() + 1;
+    const bool frame_step = frame_steps > 0 && next % frame_steps == 0 && next < last_step;
+    sys.set_record_contacts(frame_step || next == last_step);
+    sys.step();
+    if (frame_step) emit(false);
+
+    if (sys.steps() % settle_every == 0) {
+      const double v_mean = sys.mean_speed();
+      if (!std::isfinite(v_mean)) {
+        res.stop = StopReason::Failed;
+        res.message = "the state is no longer finite (NaN/Inf) at step " +
+                      std::to_string(sys.steps()) + ": the time step is probably too large";
+        break;
+      }
+      if (scene.run.settle_speed > 0) {
+        if (v_mean > scene.run.settle_speed)
+          armed = true;
+        else if (armed) {
+          res.stop = StopReason::Settled;
+          res.message = "settled: mean speed " + fmt(v_mean) + " m/s < settle_speed " +
+                        fmt(scene.run.settle_speed) + " m/s at t = " + fmt(sys.time()) + " s";
+          break;
+        }
+      }
+      const auto now = clock::now();
+      const double since = std::chrono::duration<double>(now - last_report).count();
+      if (since >= options.progress_interval) {
+        Progress p;
+        p.time = sys.time();
+        p.t_end = scene.run.t_end;
+        p.step = sys.steps();
+        p.steps_per_second = double(sys.steps() - last_report_step) / since;
+        p.particle_steps_per_second = p.steps_per_second * N;
+        p.eta_seconds = double(last_step - sys.steps()) / std::max(p.steps_per_second, 1e-30);
+        p.kinetic_energy = sys.kinetic_energy();
+        p.mean_speed = v_mean;
+        p.contacts = sys.touching_count();
+        p.max_overlap_ratio = sys.max_overlap_ratio();
+        observer.on_progress(p);
+        last_report = now;
+        last_report_step = sys.steps();
+      }
+    }
+  }
+  // The final frame shows the contacts of the last step. A run stopped early did not record
+  // them; a force evaluation advances the tangential history, so re-evaluate on a copy.
+  if (sys.steps() != last_step) {
+    System copy = sys;
+    copy.set_record_contacts(true);
+    copy.compute_forces();
+    Snapshot snap;
+    snap.frame = frame++;
+    snap.time = sys.time();
+    snap.step = sys.steps();
+    snap.final = true;
+    snap.state = &sys.state();
+    snap.contacts = &copy.contacts();
+    snap.box = sys.params().box;
+    snap.params = &sys.params();
+    observer.on_frame(snap);
+  } else {
+    emit(true);
+  }
+  sys.set_record_contacts(false);
+
+  res.steps = sys.steps() - first_step;
+  res.time = sys.time();
+  res.wall_seconds = std::chrono::duration<double>(clock::now() - t0).count();
+  res.particle_steps_per_second =
+      res.wall_seconds > 0 ? double(res.steps) * N / res.wall_seconds : 0.0;
+  res.threads = 1;
+  return res;
+}
+
+nlohmann::json run_summary(const Scene& scene, const InitialBed& bed, const System& sys,
+                           const RunResult& r) {
+  nlohmann::json j;
+  {
+    std::ostringstream js;
+    js << toml::json_formatter{toml::parse(scene.resolved_toml)};
+    j["inputs"] = nlohmann::json::parse(js.str());
+  }
+  j["inputs"]["scene_file"] = scene.file.string();
+  j["bed"] = {{"particles", sys.state().size()}, {"box", {bed.box.lx, bed.box.ly, bed.box.lz}},
+              {"radius_mean", bed.radii.mean},   {"radius_std", bed.radii.std},
+              {"radius_min", bed.radii.min},     {"radius_max", bed.radii.max},
+              {"inserted", bed.inserted},        {"seed", scene.run.seed},
+              {"skin", sys.params().skin}};
+  j["run"] = {{"steps", r.steps},
+              {"time", r.time},
+              {"stop_reason", to_string(r.stop)},
+              {"stop_message", r.message},
+              {"wall_seconds", r.wall_seconds},
+              {"particle_steps_per_second", r.particle_steps_per_second},
+              {"threads", r.threads},
+              {"neighbour_builds", sys.neighbours().builds()},
+              {"contacts", sys.touching_count()},
+              {"mean_speed", sys.mean_speed()},
+              {"kinetic_energy", sys.kinetic_energy()}};
+  return j;
+}
+
+std::filesystem::path output_dir(const Scene& scene, const std::string& cli_out) {
+  if (!cli_out.empty()) return cli_out;
+  if (scene.output.dir) return *scene.output.dir;
+  return std::filesystem::path("out") / scene.run.name;
+}
+
+}  // namespace cohpack

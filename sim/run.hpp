@@ -1,0 +1,90 @@
+#pragma once
+// A whole run: scene -> initial state -> time loop with stop tests -> outputs. viz/ plugs in
+// through RunObserver, so the solver never depends on it.
+#include <atomic>
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "sim/insertion.hpp"
+#include "sim/scene.hpp"
+#include "sim/system.hpp"
+
+namespace cohpack {
+
+enum class StopReason { TEnd, Settled, Interrupted, Failed };
+const char* to_string(StopReason r);
+
+// The physics of a scene, in the solver's terms.
+SolverParams solver_params(const Scene& scene, const Box& box);
+
+struct InitialBed {
+  State state;
+  Box box;
+  RadiusStats radii;
+  bool inserted = false;  // false: read from particles.initial_state
+};
+// Insert the particles (or read initial_state). Bad input -> SceneError / InputError.
+InitialBed make_initial_bed(const Scene& scene);
+
+// What an observer sees at an output frame: a read-only view of the solver.
+struct Snapshot {
+  int frame = 0;    // 0, 1, 2, ...
+  double time = 0;  // simulated time [s]
+  std::int64_t step = 0;
+  bool final = false;  // the last frame of the run
+  const State* state = nullptr;
+  const std::vector<ContactRecord>* contacts = nullptr;
+  Box box;
+  const SolverParams* params = nullptr;
+};
+
+struct Progress {
+  double time = 0, t_end = 0;  // [s]
+  std::int64_t step = 0;
+  double steps_per_second = 0;
+  double particle_steps_per_second = 0;
+  double eta_seconds = 0;     // to t_end at the current rate
+  double kinetic_energy = 0;  // [J]
+  double mean_speed = 0;      // [m/s]
+  std::size_t contacts = 0;
+  double max_overlap_ratio = 0;  // max d / R
+};
+
+class RunObserver {
+ public:
+  virtual ~RunObserver() = default;
+  virtual void on_frame(const Snapshot&) {}
+  virtual void on_progress(const Progress&) {}
+};
+
+struct RunOptions {
+  std::atomic<bool>* interrupt = nullptr;  // set by a signal handler to stop cleanly
+  double progress_interval = 2.0;          // wall seconds between progress reports
+};
+
+struct RunResult {
+  StopReason stop = StopReason::TEnd;
+  std::string message;     // why it stopped, in words
+  std::int64_t steps = 0;  // steps taken in this run
+  double time = 0;         // simulated time at the end [s]
+  double wall_seconds = 0;
+  double particle_steps_per_second = 0;
+  int threads = 1;
+};
+
+// Step until t_end, settling, or an interrupt; frames every output.every (and first and last).
+RunResult run_simulation(const Scene& scene, System& system, RunObserver& observer,
+                         const RunOptions& options = {});
+
+// summary.json content: inputs (the resolved scene), the bed, and the run block.
+nlohmann::json run_summary(const Scene& scene, const InitialBed& bed, const System& system,
+                           const RunResult& result);
+
+// The output folder of a scene: --out, else [output] dir, else out/<run.name>.
+std::filesystem::path output_dir(const Scene& scene, const std::string& cli_out);
+
+}  // namespace cohpack

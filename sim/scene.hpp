@@ -1,0 +1,111 @@
+#pragma once
+// Scene files: TOML parsed once into validated, typed structs (SI units throughout).
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "sim/material.hpp"
+#include "sim/types.hpp"
+
+namespace cohpack {
+
+enum class Distribution { Mono, Uniform, Gaussian };
+enum class NormalModel { Hertz, Hooke };
+enum class Cohesion { None, Sjkr };
+enum class Rolling { None, Cdt };
+
+const char* to_string(Distribution d);
+const char* to_string(NormalModel m);
+const char* to_string(Cohesion c);
+const char* to_string(Rolling r);
+
+// A user error in an input: which file (or "--set"), line (0 if unknown), key and value, and what
+// was expected. Caught once in app/ and turned into a message and exit code 2.
+class SceneError : public std::runtime_error {
+ public:
+  SceneError(std::string file, int line, std::string key, std::string value, std::string expected);
+  const std::string file, key, value, expected;
+  const int line;
+};
+
+struct RunConfig {
+  std::string name;                        // run name; default output folder is out/<name>
+  double dt = 0;                           // time step [s]
+  double t_end = 0;                        // end time [s]
+  double settle_speed = 0;                 // stop when mean |v| < this [m/s]; 0 disables
+  std::int64_t settle_check_every = 1000;  // steps between settle tests
+  std::uint64_t seed = 1;                  // insertion RNG seed
+  int threads = 1;                         // OpenMP threads for the solver
+  std::optional<double> skin;              // Verlet skin [m]; default 0.5 x mean radius
+};
+
+struct BoxConfig {
+  double lx = 0, ly = 0;                   // [m]
+  std::optional<double> lz;                // [m]; or derived from initial_porosity
+  std::optional<double> initial_porosity;  // void fraction of the box at insertion
+};
+
+struct ParticlesConfig {
+  int count = 0;
+  Distribution distribution = Distribution::Mono;
+  double radius = 0;    // mean radius [m]
+  double width = 0;     // uniform: full range of the radius [m]
+  double sigma = 0;     // gaussian: standard deviation of the radius [m]
+  double truncate = 3;  // gaussian: redraw outside +- truncate sigma
+  std::optional<std::filesystem::path> initial_state;  // absolute after loading
+};
+
+struct ContactConfig {
+  NormalModel model = NormalModel::Hertz;
+  double characteristic_velocity = 1.0;  // Hooke v_ch [m/s]
+  Cohesion cohesion = Cohesion::None;
+  double cohesion_energy_density = 0;  // SJKR k [J/m^3, as LIGGGHTS]
+  bool van_der_waals = false;
+  double hamaker = 0;        // H_a [J]
+  double h_min = 1e-10;      // [m]
+  double vdw_cutoff = 1e-6;  // surface gap beyond which vdW is cut [m]
+  Rolling rolling = Rolling::None;
+};
+
+struct WallsConfig {
+  bool cohesion = true;        // SJKR with the walls (when contact.cohesion = "sjkr")
+  bool van_der_waals = false;  // sphere-plane vdW (when contact.van_der_waals = true)
+};
+
+struct OutputConfig {
+  std::optional<std::string> dir;  // relative to the working directory; default out/<run.name>
+  double every = 0;                // simulated seconds between frames; 0 = initial+final only
+  // Keys added by the viz issue (frames, snapshots, plots) live here too.
+  bool frames = true;
+  bool contacts = true;
+  bool snapshots = true;
+  bool plots = true;
+  std::string color_by = "force_magnitude";
+  int render_every = 0;  // render every k-th frame (0: initial and final only)
+  std::vector<std::string> views = {"iso"};
+  int image_width = 1200, image_height = 900;
+};
+
+struct Scene {
+  std::filesystem::path file;  // the scene file it was read from
+  RunConfig run;
+  BoxConfig box;
+  ParticlesConfig particles;
+  Material material;
+  ContactConfig contact;
+  WallsConfig walls;
+  Vec3 gravity{0, 0, -9.81};
+  OutputConfig output;
+  std::string resolved_toml;  // the scene with every default filled in (written as OUT/scene.toml)
+};
+
+// Load and validate a scene file, applying --set overrides ("section.key=value", value in TOML).
+// Throws SceneError naming file:line, key, value and expectation.
+Scene load_scene(const std::filesystem::path& file, const std::vector<std::string>& overrides = {});
+Scene parse_scene(const std::string& text, const std::filesystem::path& file,
+                  const std::vector<std::string>& overrides = {});
+
+}  // namespace cohpack

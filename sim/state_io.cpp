@@ -1,0 +1,112 @@
+#include "sim/state_io.hpp"
+
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "sim/fileio.hpp"
+
+namespace cohpack {
+
+namespace {
+std::vector<std::string> split_csv(const std::string& line) {
+  std::vector<std::string> out;
+  std::string cell;
+  std::istringstream in(line);
+  while (std::getline(in, cell, ',')) {
+    const auto b = cell.find_first_not_of(" \t\r");
+    const auto e = cell.find_last_not_of(" \t\r");
+    out.push_back(b == std::string::npos ? "" : cell.substr(b, e - b + 1));
+  }
+  if (!line.empty() && line.back() == ',') out.push_back("");
+  return out;
+}
+}  // namespace
+
+State read_state_csv(const std::filesystem::path& path, double density) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path.string() + ": cannot read the state file");
+  std::string line;
+  if (!std::getline(in, line)) throw InputError(path.string() + ":1: empty state file");
+  const std::vector<std::string> header = split_csv(line);
+  std::map<std::string, std::size_t> col;
+  for (std::size_t c = 0; c < header.size(); ++c) col[header[c]] = c;
+  for (const char* required : {"id", "x", "y", "z", "radius"})
+    if (!col.count(required))
+      throw InputError(path.string() + ":1: header lacks the column '" + required +
+                       "': expected id,x,y,z,radius[,vx,vy,vz,wx,wy,wz,fx,fy,fz]");
+  const auto optional_triplet = [&](const char* a, const char* b, const char* c) {
+    const bool all = col.count(a) && col.count(b) && col.count(c);
+    const bool any = col.count(a) || col.count(b) || col.count(c);
+    if (any && !all)
+      throw InputError(path.string() + ":1: columns " + a + "," + b + "," + c +
+                       " must be given together");
+    return all;
+  };
+  const bool has_v = optional_triplet("vx", "vy", "vz");
+  const bool has_w = optional_triplet("wx", "wy", "wz");
+  const bool has_f = optional_triplet("fx", "fy", "fz");
+
+  State s;
+  int lineno = 1;
+  while (std::getline(in, line)) {
+    ++lineno;
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    const std::vector<std::string> cells = split_csv(line);
+    if (cells.size() < header.size())
+      throw InputError(path.string() + ":" + std::to_string(lineno) + ": " +
+                       std::to_string(cells.size()) + " columns, expected " +
+                       std::to_string(header.size()));
+    const auto num = [&](const char* name) {
+      const std::string& text = cells[col.at(name)];
+      double value = 0;
+      const auto [p, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
+      if (ec != std::errc() || p != text.data() + text.size() || !std::isfinite(value))
+        throw InputError(path.string() + ":" + std::to_string(lineno) + ": " + name + " = '" +
+                         text + "': expected a finite number");
+      return value;
+    };
+    const double R = num("radius");
+    if (!(R > 0))
+      throw InputError(path.string() + ":" + std::to_string(lineno) + ": radius = '" +
+                       cells[col.at("radius")] + "': expected a number > 0");
+    const double id = num("id");
+    if (id != std::floor(id))
+      throw InputError(path.string() + ":" + std::to_string(lineno) + ": id = '" +
+                       cells[col.at("id")] + "': expected an integer");
+    s.add(std::int64_t(id), Vec3(num("x"), num("y"), num("z")), R, density);
+    const std::size_t i = s.size() - 1;
+    if (has_v) s.v[i] = Vec3(num("vx"), num("vy"), num("vz"));
+    if (has_w) s.w[i] = Vec3(num("wx"), num("wy"), num("wz"));
+    if (has_f) s.f[i] = Vec3(num("fx"), num("fy"), num("fz"));
+  }
+  if (s.size() == 0) throw InputError(path.string() + ": the state file has no particle rows");
+  return s;
+}
+
+void write_state_csv(const std::filesystem::path& path, const State& s) {
+  write_file_atomic(path, [&](std::ostream& out) {
+    out << "id,x,y,z,radius,vx,vy,vz,wx,wy,wz,fx,fy,fz\n";
+    char buf[64];
+    const auto put = [&](double v) {
+      std::snprintf(buf, sizeof buf, ",%.17g", v);
+      out << buf;
+    };
+    for (std::size_t i = 0; i < s.size(); ++i) {
+      out << s.id[i];
+      for (int a = 0; a < 3; ++a) put(s.x[i][a]);
+      put(s.R[i]);
+      for (int a = 0; a < 3; ++a) put(s.v[i][a]);
+      for (int a = 0; a < 3; ++a) put(s.w[i][a]);
+      for (int a = 0; a < 3; ++a) put(s.f[i][a]);
+      out << '\n';
+    }
+  });
+}
+
+}  // namespace cohpack

@@ -1,0 +1,106 @@
+#pragma once
+// The solver: state, neighbour list, walls, the chosen contact models and one time step.
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "sim/contact_model.hpp"
+#include "sim/neighbour_list.hpp"
+#include "sim/state.hpp"
+
+namespace cohpack {
+
+// Physics settings of a run, independent of how the scene file spells them.
+struct SolverParams {
+  double dt = 1e-8;           // time step [s]
+  Vec3 gravity{0, 0, -9.81};  // [m/s^2]
+  Box box;                    // walls at the faces of the box
+  Material material;          // particles and walls (paper: same material)
+  NormalModel normal = NormalModel::Hertz;
+  double v_ch = 1.0;  // Hooke characteristic velocity [m/s]
+  bool sjkr = false;  // SJKR cohesion between particles
+  double k_coh = 0;   // SJKR cohesion energy density [J/m^3]
+  bool vdw = false;   // van der Waals between particles
+  VdwParams vdw_params;
+  bool rolling = false;    // CDT rolling friction
+  bool wall_sjkr = false;  // SJKR with the walls
+  bool wall_vdw = false;   // sphere-plane vdW with the walls
+  double skin = 0;         // Verlet skin [m]; 0 = 0.5 x mean radius
+};
+
+// One wall: the plane x[axis] = position, its normal pointing into the box.
+struct Wall {
+  int axis;         // 0, 1, 2
+  double position;  // [m]
+  double sign;      // +1: normal along +axis (the low face), -1 (the high face)
+};
+std::array<Wall, 6> box_walls(const Box& box);
+
+// One contact (or vdW-only interaction) as seen at an output step.
+struct ContactRecord {
+  std::uint32_t i;
+  std::int32_t j;  // partner index, or -1 - wall_index for a wall
+  Vec3 point;      // contact point (on the wall for a wall contact) [m]
+  Vec3 n;          // unit normal from j to i
+  double F_n;      // normal-law force, elastic + damping [N]
+  Vec3 F_t;        // tangential force on i [N]
+  double F_coh;    // SJKR + vdW attraction [N]
+  double d;        // overlap [m] (negative: vdW across a gap)
+};
+
+class System {
+ public:
+  System(SolverParams params, State state);
+
+  // One velocity-Verlet step: half kick, drift, rebuild if needed, forces, half kick.
+  void step();
+  // Recompute forces from the current positions (also records contacts if asked).
+  void compute_forces();
+
+  const State& state() const { return state_; }
+  State& mutable_state() { return state_; }
+  const SolverParams& params() const { return params_; }
+  const NeighbourList& neighbours() const { return nlist_; }
+  // Simulated time = steps x dt (no accumulated round-off) [s].
+  double time() const { return double(steps_) * params_.dt; }
+  std::int64_t steps() const { return steps_; }
+  void set_steps(std::int64_t steps) { steps_ = steps; }
+
+  // When on, each force evaluation refreshes contacts() (for output and analysis steps).
+  void set_record_contacts(bool on) { record_ = on; }
+  const std::vector<ContactRecord>& contacts() const { return contacts_; }
+
+  // Pair constants from the named mixing functions.
+  PairParams pair_params(std::size_t i, std::size_t j) const;
+  PairParams wall_params(std::size_t i) const;
+
+  std::size_t touching_count() const { return touching_; }  // pair + wall contacts, last eval
+  double max_overlap_ratio() const { return max_overlap_ratio_; }  // max d / R_i, last eval
+  double mean_speed() const;
+  double kinetic_energy() const;  // translational + rotational [J]
+
+  // Wall history, per particle per wall (6 per particle).
+  std::vector<Vec3>& wall_history() { return wall_xi_; }
+  const std::vector<Vec3>& wall_history() const { return wall_xi_; }
+
+ private:
+  template <class Model, bool Record>
+  void pair_forces();
+  template <class Model, bool Record>
+  void wall_forces();
+
+  SolverParams params_;
+  State state_;
+  NeighbourList nlist_;
+  std::array<Wall, 6> walls_;
+  AnyContactModel pair_model_, wall_model_;
+  PairParams base_;  // run-wide constants; R*, m* filled per pair
+  std::vector<Vec3> wall_xi_;
+  std::vector<ContactRecord> contacts_;
+  bool record_ = false;
+  std::size_t touching_ = 0;
+  double max_overlap_ratio_ = 0;
+  std::int64_t steps_ = 0;
+};
+
+}  // namespace cohpack
