@@ -67,16 +67,16 @@ InitialBed make_initial_bed(const Scene& scene) {
     bed.box.lz = scene.box.lz ? *scene.box.lz
                               : box_height_for_porosity(bed.state.R, bed.box.lx, bed.box.ly,
                                                         *scene.box.initial_porosity);
+    // A settled state overlaps the walls slightly; only a centre outside the box is wrong.
     for (std::size_t i = 0; i < bed.state.size(); ++i) {
       const Vec3& x = bed.state.x[i];
-      const double R = bed.state.R[i];
-      if (x.x() < R || x.y() < R || x.z() < R || x.x() > bed.box.lx - R || x.y() > bed.box.ly - R ||
-          x.z() > bed.box.lz - R)
-        throw InputError(
-            scene.particles.initial_state->string() + ": particle id " +
-            std::to_string(bed.state.id[i]) + " at (" + fmt(x.x()) + ", " + fmt(x.y()) + ", " +
-            fmt(x.z()) + ") is not inside the box with its radius " + fmt(R) + " (box " +
-            fmt(bed.box.lx) + " x " + fmt(bed.box.ly) + " x " + fmt(bed.box.lz) + " m)");
+      if (!(x.x() > 0 && x.y() > 0 && x.z() > 0 && x.x() < bed.box.lx && x.y() < bed.box.ly &&
+            x.z() < bed.box.lz))
+        throw InputError(scene.particles.initial_state->string() + ": particle id " +
+                         std::to_string(bed.state.id[i]) + " at (" + fmt(x.x()) + ", " +
+                         fmt(x.y()) + ", " + fmt(x.z()) + ") has its centre outside the box " +
+                         fmt(bed.box.lx) + " x " + fmt(bed.box.ly) + " x " + fmt(bed.box.lz) +
+                         " m");
     }
     return bed;
   }

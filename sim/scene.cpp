@@ -632,9 +632,6 @@ Scene parse_scene(const std::string& text, const std::filesystem::path& file,
       s.fail("lz", "not allowed together with box.initial_porosity: give exactly one of them");
     if (sc.box.lz && sc.box.initial_porosity)
       s.fail("initial_porosity", "not allowed together with box.lz: give exactly one of them");
-    if (from_state && !sc.box.lz)
-      s.missing("lz",
-                "missing required key (with particles.initial_state the box height is needed)");
     if (!sc.box.lz && !sc.box.initial_porosity)
       s.missing("lz", "missing required key (give box.lz or box.initial_porosity)");
   }

@@ -467,12 +467,11 @@ TEST_CASE("scene: box height and initial_state", "[scene]") {
                            with("initial_porosity = 0.75", "lz = 0.004"));
     CHECK(cohpack::load_scene(dir.write("b.toml", text)).particles.count == 100);
   }
-  SECTION("with initial_state the box height lz is required") {
+  SECTION("with initial_state the box height may come from initial_porosity") {
     const auto text = with("radius = 75e-6\n", "initial_state = \"states/final_state.csv\"\n");
-    CHECK_THROWS_WITH(cohpack::load_scene(dir.write("c.toml", text)),
-                      (dir.path / "c.toml").string() +
-                          ":6: box.lz: missing required key (with particles.initial_state the "
-                          "box height is needed)");
+    const auto sc = cohpack::load_scene(dir.write("c.toml", text));
+    CHECK_FALSE(sc.box.lz.has_value());
+    CHECK(*sc.box.initial_porosity == 0.75);
   }
   SECTION("a missing initial_state file") {
     const auto text = with("radius = 75e-6\n", "initial_state = \"nothere.csv\"\n",

@@ -1,0 +1,252 @@
+// The cohpack command line end to end: exit codes, messages, and that bad input writes nothing.
+#include <sys/wait.h>
+
+#include <algorithm>
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include <catch2/catch.hpp>
+#include <nlohmann/json.hpp>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Result {
+  int code;
+  std::string output;  // stdout + stderr
+};
+
+Result cohpack(const std::string& args) {
+  const std::string cmd = std::string(COHPACK_BINARY) + " " + args + " 2>&1";
+  FILE* pipe = popen(cmd.c_str(), "r");
+  REQUIRE(pipe != nullptr);
+  std::string out;
+  std::array<char, 4096> buf;
+  while (std::fgets(buf.data(), int(buf.size()), pipe)) out += buf.data();
+  const int status = pclose(pipe);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+fs::path temp_dir(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("cohpack_cli_" + name);
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+// A tiny, fast scene: 30 soft spheres falling a short way.
+std::string tiny_scene(const std::string& extra_run = "") {
+  return R"([run]
+name = "tiny"
+dt = 2e-7
+t_end = 2e-3
+seed = 3
+)" + extra_run +
+         R"(
+[box]
+lx = 1e-3
+ly = 1e-3
+initial_porosity = 0.8
+
+[particles]
+count = 30
+distribution = "uniform"
+radius = 75e-6
+width = 20e-6
+
+[material]
+density = 7870
+youngs_modulus = 2e9
+poisson_ratio = 0.29
+restitution = 0.75
+friction = 0.42
+rolling_friction = 2e-4
+
+[contact]
+model = "hertz"
+cohesion = "sjkr"
+cohesion_energy_density = 0.28
+van_der_waals = true
+hamaker = 21.1e-20
+rolling = "cdt"
+)";
+}
+
+fs::path write(const fs::path& dir, const std::string& name, const std::string& text) {
+  std::ofstream(dir / name) << text;
+  return dir / name;
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+}  // namespace
+
+TEST_CASE("cli: run writes the final state and summary", "[cli]") {
+  const fs::path d = temp_dir("run");
+  const fs::path scene = write(d, "tiny.toml", tiny_scene());
+  const fs::path out = d / "out";
+  const Result r = cohpack("run " + scene.string() + " --out " + out.string());
+  INFO(r.output);
+  REQUIRE(r.code == 0);
+  CHECK(r.output.find("stopped: t_end") != std::string::npos);
+  CHECK(r.output.find("radius mean") != std::string::npos);
+  REQUIRE(fs::exists(out / "final_state.csv"));
+  REQUIRE(fs::exists(out / "scene.toml"));
+  const auto summary = nlohmann::json::parse(slurp(out / "summary.json"));
+  CHECK(summary["run"]["stop_reason"] == "t_end");
+  CHECK(summary["run"]["steps"] == 10000);
+  CHECK(summary["inputs"]["run"]["name"] == "tiny");
+  CHECK(summary["bed"]["particles"] == 30);
+  std::ifstream csv(out / "final_state.csv");
+  std::string header;
+  std::getline(csv, header);
+  CHECK(header == "id,x,y,z,radius,vx,vy,vz,wx,wy,wz,fx,fy,fz");
+  int rows = 0;
+  for (std::string line; std::getline(csv, line);) ++rows;
+  CHECK(rows == 30);
+}
+
+TEST_CASE("cli: same seed gives a byte-identical final state", "[cli]") {
+  const fs::path d = temp_dir("determinism");
+  const fs::path scene = write(d, "tiny.toml", tiny_scene());
+  REQUIRE(cohpack("run " + scene.string() + " --out " + (d / "a").string()).code == 0);
+  REQUIRE(cohpack("run " + scene.string() + " --out " + (d / "b").string()).code == 0);
+  CHECK(slurp(d / "a" / "final_state.csv") == slurp(d / "b" / "final_state.csv"));
+  REQUIRE(cohpack("run " + scene.string() + " --set run.seed=4 --out " + (d / "c").string()).code ==
+          0);
+  CHECK(slurp(d / "a" / "final_state.csv") != slurp(d / "c" / "final_state.csv"));
+}
+
+TEST_CASE("cli: a run restarts from its own final state", "[cli]") {
+  const fs::path d = temp_dir("restart");
+  const fs::path scene = write(d, "tiny.toml", tiny_scene());
+  REQUIRE(cohpack("run " + scene.string() + " --out " + (d / "a").string()).code == 0);
+  const Result r =
+      cohpack("run " + scene.string() + " --set particles.initial_state='\"" +
+              (d / "a" / "final_state.csv").string() + "\"' --out " + (d / "b").string());
+  INFO(r.output);
+  REQUIRE(r.code == 0);
+  const auto a = nlohmann::json::parse(slurp(d / "a" / "summary.json"));
+  const auto b = nlohmann::json::parse(slurp(d / "b" / "summary.json"));
+  CHECK(b["bed"]["inserted"] == false);
+  CHECK(b["bed"]["particles"] == 30);
+  // Same radii, same porosity: the same box.
+  CHECK(b["bed"]["box"][2].get<double>() == a["bed"]["box"][2].get<double>());
+  CHECK(b["bed"]["radius_mean"].get<double>() == a["bed"]["radius_mean"].get<double>());
+}
+
+TEST_CASE("cli: settle_speed stops a run and says so", "[cli]") {
+  const fs::path d = temp_dir("settle");
+  const fs::path scene =
+      write(d, "tiny.toml", tiny_scene("settle_speed = 10.0\nsettle_check_every = 100\n"));
+  // Mean speed never exceeds 10 m/s: the test is never armed and the run reaches t_end.
+  Result r = cohpack("run " + scene.string() + " --out " + (d / "a").string());
+  REQUIRE(r.code == 0);
+  CHECK(r.output.find("stopped: t_end") != std::string::npos);
+  // 1e-3 m/s is exceeded in free fall and undercut once the bed rests on the floor.
+  r = cohpack("run " + scene.string() + " --set run.settle_speed=1e-3 --set run.t_end=0.2 --out " +
+              (d / "b").string());
+  INFO(r.output);
+  REQUIRE(r.code == 0);
+  CHECK(r.output.find("stopped: settled") != std::string::npos);
+  const auto summary = nlohmann::json::parse(slurp(d / "b" / "summary.json"));
+  CHECK(summary["run"]["stop_reason"] == "settled");
+  CHECK(summary["run"]["time"].get<double>() < 0.2);
+}
+
+TEST_CASE("cli: check prints the derived table", "[cli]") {
+  const Result r = cohpack(std::string("check ") + COHPACK_SOURCE_DIR +
+                           "/scenes/paper/hertz-coh-mono-R075.toml");
+  INFO(r.output);
+  REQUIRE(r.code == 0);
+  for (const char* row : {"Rayleigh time", "dt / t_R", "k_n", "g_n", "contact time",
+                          "SJKR / weight", "vdW at h_min / weight", "box lz", "cost"})
+    CHECK(r.output.find(row) != std::string::npos);
+  CHECK(r.output.find("0.123") != std::string::npos);  // dt / t_R = 1e-8 / 8.1e-8
+}
+
+TEST_CASE("cli: bad input gives a clear message, exit 2 and writes nothing", "[cli]") {
+  const fs::path d = temp_dir("bad");
+  struct Case {
+    std::string what, scene_text, args, message;
+  };
+  const std::string good = tiny_scene();
+  const auto replace = [&](const std::string& from, const std::string& to) {
+    std::string s = good;
+    const auto at = s.find(from);
+    REQUIRE(at != std::string::npos);
+    return s.replace(at, from.size(), to);
+  };
+  const std::vector<Case> cases = {
+      {"unknown key", replace("seed = 3", "seed = 3\nsede = 4"), "", "run.sede"},
+      {"wrong type", replace("count = 30", "count = \"thirty\""), "", "particles.count"},
+      {"missing key", replace("dt = 2e-7\n", ""), "", "run.dt: missing required key"},
+      {"negative radius", replace("radius = 75e-6", "radius = -75e-6"), "", "particles.radius"},
+      {"restitution", replace("restitution = 0.75", "restitution = 1.5"), "",
+       "material.restitution = 1.5"},
+      {"poisson", replace("poisson_ratio = 0.29", "poisson_ratio = 0.5"), "",
+       "material.poisson_ratio = 0.5"},
+      {"dt", replace("dt = 2e-7", "dt = 0"), "", "run.dt = 0"},
+      {"bad --set", good, "--set contact.model='\"hokey\"'", "--set: contact.model"},
+      {"malformed --set", good, "--set contact.model", "--set"},
+      {"porosity too low", replace("initial_porosity = 0.8", "initial_porosity = 0.3"), "",
+       "box.initial_porosity = 0.3"},
+      {"missing initial state",
+       replace("distribution", "initial_state = \"nope.csv\"\ndistribution"), "",
+       "particles.initial_state"},
+  };
+  for (const Case& c : cases) {
+    SECTION(c.what) {
+      const fs::path scene = write(d, "bad.toml", c.scene_text);
+      std::string tag = c.what;
+      std::replace(tag.begin(), tag.end(), ' ', '_');
+      const fs::path out = d / ("out_" + tag);
+      const Result r = cohpack("run " + scene.string() + " " + c.args + " --out " + out.string());
+      INFO(r.output);
+      CHECK(r.code == 2);
+      CHECK(r.output.find(c.message) != std::string::npos);
+      CHECK(r.output.find("error: ") != std::string::npos);
+      CHECK_FALSE(fs::exists(out));
+    }
+  }
+  SECTION("missing scene file") {
+    const Result r = cohpack("run " + (d / "absent.toml").string());
+    CHECK(r.code == 2);
+    CHECK(r.output.find("absent.toml") != std::string::npos);
+  }
+  SECTION("bad CLI argument") {
+    CHECK(cohpack("run").code == 2);
+    CHECK(cohpack("fly scene.toml").code == 2);
+    const fs::path scene = write(d, "ok.toml", good);
+    CHECK(cohpack("run " + scene.string() + " --threads 0").code == 2);
+  }
+  SECTION("malformed initial state file") {
+    write(d, "state.csv", "id,x,y,z,radius\n0,1e-4,1e-4,abc,5e-5\n");
+    const fs::path scene =
+        write(d, "s.toml", replace("distribution", "initial_state = \"state.csv\"\ndistribution"));
+    const Result r =
+        cohpack("run " + scene.string() + " --set box.lz=1e-3 --out " + (d / "o_state").string());
+    INFO(r.output);
+    CHECK(r.code == 2);
+  }
+}
+
+TEST_CASE("cli: an output path that cannot be created exits 4", "[cli]") {
+  const fs::path d = temp_dir("unwritable");
+  const fs::path scene = write(d, "tiny.toml", tiny_scene());
+  write(d, "a_file", "not a folder");
+  const Result r = cohpack("run " + scene.string() + " --out " + (d / "a_file" / "out").string());
+  INFO(r.output);
+  CHECK(r.code == 4);
+  CHECK(r.output.find("a_file") != std::string::npos);
+}
