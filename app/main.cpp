@@ -9,6 +9,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "sim/analysis.hpp"
 #include "sim/check.hpp"
 #include "sim/fileio.hpp"
 #include "sim/run.hpp"
@@ -92,6 +93,10 @@ int cmd_run(const std::string& file, const std::vector<std::string>& sets,
   write_file_atomic(out / "scene.toml", scene.resolved_toml);
   std::ofstream log(out / "log.txt");
   ConsoleObserver console(log ? &log : nullptr);
+  TimeSeriesWriter timeseries(out / "timeseries.csv");
+  ObserverList observers;
+  observers.add(&console);
+  observers.add(&timeseries);
   {
     char buf[256];
     std::snprintf(buf, sizeof buf,
@@ -114,12 +119,16 @@ int cmd_run(const std::string& file, const std::vector<std::string>& sets,
   std::signal(SIGTERM, on_signal);
   RunOptions opts;
   opts.interrupt = &g_interrupt;
-  const RunResult res = run_simulation(scene, sys, console, opts);
+  const RunResult res = run_simulation(scene, sys, observers, opts);
   std::signal(SIGINT, SIG_DFL);
   std::signal(SIGTERM, SIG_DFL);
 
   write_state_csv(out / "final_state.csv", sys.state());
-  const nlohmann::json summary = run_summary(scene, bed, sys, res);
+  const analysis::Analysis an =
+      analysis::analyze(sys.state(), &res.final_contacts, sys.params().box);
+  analysis::write_analysis_csvs(an, out / "analysis");
+  nlohmann::json summary = run_summary(scene, bed, sys, res);
+  summary["analysis"] = analysis::to_json(an);
   write_file_atomic(out / "summary.json", summary.dump(2) + "\n");
   char buf[256];
   std::snprintf(buf, sizeof buf, "stopped: %s (%s); %lld steps in %.1f s, %.3g particle-steps/s",

@@ -12,6 +12,7 @@ add_library(cohpack_sim STATIC
   system.cpp
   run.cpp
   check.cpp
+  analysis.cpp
 )
 target_include_directories(cohpack_sim PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(cohpack_sim PUBLIC Eigen3::Eigen tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)

@@ -45,10 +45,13 @@ struct ContactResult {
   Vec3 T_i = Vec3::Zero();  // torque on i [N m]
   Vec3 T_j = Vec3::Zero();  // torque on j [N m]
   Vec3 xi = Vec3::Zero();   // new tangential history (zero when not touching) [m]
+  double E_t = 0;           // energy stored in the tangential spring, 1/2 k_t |xi|^2 [J]
   Vec3 F_t = Vec3::Zero();  // tangential force on i [N]
   double F_n = 0;           // normal-law force (elastic + damping), repulsive > 0 [N]
   double F_coh = 0;         // SJKR + vdW attraction magnitude [N]
   double d = 0;             // overlap [m]
+  double P_diss = 0;        // power dissipated by damping, sliding and rolling [W]
+  double P_coh = 0;         // power of the cohesive forces (SJKR + vdW) on the pair [W]
   bool touching = false;    // d > 0
 };
 
@@ -59,14 +62,17 @@ struct ContactModel {
   static constexpr bool vdw = Vdw;
   static constexpr bool rolling = Rolling;
 
+  // E_t_in: the spring energy stored by the previous step (for the dissipation account only).
   template <class Geometry>
   static ContactResult evaluate(const Geometry& g, const Kinematics& k, const PairParams& p,
-                                const Vec3& xi, double dt) {
+                                const Vec3& xi, double dt, double E_t_in = 0.0) {
     ContactResult out;
     out.d = g.overlap();
     if constexpr (Vdw) out.F_coh = g.vdw(p.vdw);
     if (out.d <= 0.0) {  // apart: at most vdW across the gap, history erased
       out.F_i = -out.F_coh * g.n;
+      if constexpr (Vdw) out.P_coh = -out.F_coh * k.v_rel.dot(g.n);
+      out.P_diss = E_t_in / dt;  // the spring's energy is lost with its history
       return out;
     }
     out.touching = true;
@@ -86,10 +92,18 @@ struct ContactModel {
     const Vec3 n_x_Ft = g.n.cross(tf.F_t);
     out.T_i = -c_i * n_x_Ft;
     out.T_j = -c_j * n_x_Ft;
+    // Dissipation: normal damping (F_n - F_el) opposes v_n. Tangentially, the work the force does
+    // on the bodies that the spring did not store (damping while sticking, friction while
+    // sliding, and the spring energy lost when the Hertz k_t or the cap changes).
+    out.E_t = 0.5 * nf.k_t * tf.xi.squaredNorm();
+    out.P_diss = -(nf.F_n - nf.F_el) * v_n - tf.F_t.dot(v_t) - (out.E_t - E_t_in) / dt;
+    out.P_coh = -out.F_coh * v_n;
     if constexpr (Rolling) {
-      const Vec3 T_r = cdt_torque(k.w_i - k.w_j, g.n, nf.F_el, p.R_star, p.mu_r);
+      const Vec3 w_rel = k.w_i - k.w_j;
+      const Vec3 T_r = cdt_torque(w_rel, g.n, nf.F_el, p.R_star, p.mu_r);
       out.T_i -= T_r;
       out.T_j += T_r;
+      out.P_diss += T_r.dot(w_rel);
     }
     return out;
   }

@@ -67,6 +67,10 @@ struct HertzNormal {
     out.g_t = damp * std::sqrt(S_t * p.m_star);
     return out;
   }
+  // Elastic energy stored at overlap d: integral of 4/3 Y* sqrt(R*) d^1.5 = 2/5 k_n d^2 [J].
+  static double elastic_energy(double d, const PairParams& p) {
+    return 0.4 * (4.0 / 3.0) * p.Y_star * std::sqrt(p.R_star * d) * d * d;
+  }
 };
 
 // Hooke stiffness k_n = (16/15 sqrt(R*) Y*)^(4/5) (m* v_ch^2)^(1/5) [N/m] (Eq. 5, Hooke).
@@ -85,6 +89,10 @@ struct HookeNormal {
     out.k_t = k_n;
     out.g_t = g_n;
     return out;
+  }
+  // Elastic energy stored at overlap d: 1/2 k_n d^2 [J].
+  static double elastic_energy(double d, const PairParams& p) {
+    return 0.5 * hooke_stiffness(p.R_star, p.m_star, p.Y_star, p.v_ch) * d * d;
   }
 };
 

@@ -35,8 +35,10 @@ void NeighbourList::build(const State& s, const Box& box) {
 
   std::vector<std::uint32_t> new_start(N + 1, 0), new_j;
   std::vector<Vec3> new_xi;
+  std::vector<double> new_energy;
   new_j.reserve(j.size() + N);
   new_xi.reserve(j.size() + N);
+  new_energy.reserve(j.size() + N);
   const bool carry = start.size() == N + 1;
   std::vector<std::uint32_t> mine;
   for (std::size_t i = 0; i < N; ++i) {
@@ -65,19 +67,25 @@ void NeighbourList::build(const State& s, const Box& box) {
     std::sort(mine.begin(), mine.end());
     for (std::uint32_t other : mine) {
       Vec3 h = Vec3::Zero();
+      double e = 0;
       if (carry) {
         const auto first = j.begin() + start[i], last = j.begin() + start[i + 1];
         const auto it = std::lower_bound(first, last, other);
-        if (it != last && *it == other) h = xi[std::size_t(it - j.begin())];
+        if (it != last && *it == other) {
+          h = xi[std::size_t(it - j.begin())];
+          e = spring_energy[std::size_t(it - j.begin())];
+        }
       }
       new_j.push_back(other);
       new_xi.push_back(h);
+      new_energy.push_back(e);
     }
     new_start[i + 1] = std::uint32_t(new_j.size());
   }
   start = std::move(new_start);
   j = std::move(new_j);
   xi = std::move(new_xi);
+  spring_energy = std::move(new_energy);
   x_at_build_ = s.x;
   ++builds_;
 }

@@ -29,9 +29,10 @@ class NeighbourList {
   double skin() const { return skin_; }
   double reach() const { return reach_; }
 
-  std::vector<std::uint32_t> start;  // entries of particle i: [start[i], start[i+1])
-  std::vector<std::uint32_t> j;      // partner index (> i)
-  std::vector<Vec3> xi;              // tangential history of the pair [m]
+  std::vector<std::uint32_t> start;   // entries of particle i: [start[i], start[i+1])
+  std::vector<std::uint32_t> j;       // partner index (> i)
+  std::vector<Vec3> xi;               // tangential history of the pair [m]
+  std::vector<double> spring_energy;  // energy in the pair's tangential spring [J]
 
  private:
   double reach_ = 0, skin_ = 0;

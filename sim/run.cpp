@@ -6,6 +6,7 @@
 
 #include <toml++/toml.h>
 
+#include "sim/analysis.hpp"
 #include "sim/fileio.hpp"
 #include "sim/state_io.hpp"
 
@@ -41,6 +42,7 @@ SolverParams solver_params(const Scene& scene, const Box& box) {
   p.wall_sjkr = scene.walls.cohesion;
   p.wall_vdw = scene.walls.van_der_waals;
   p.skin = scene.run.skin.value_or(0.0);
+  p.threads = scene.run.threads;
   return p;
 }
 
@@ -101,6 +103,42 @@ InitialBed make_initial_bed(const Scene& scene) {
   return bed;
 }
 
+namespace {
+Sample sample(const System& sys, double v_mean) {
+  Sample row;
+  row.time = sys.time();
+  row.step = sys.steps();
+  row.energy = sys.energies();
+  row.mean_speed = v_mean;
+  row.contacts = sys.touching_count();
+  row.coordination = analysis::mean_of(analysis::coordination_numbers(sys.state())).value_or(0);
+  const State& s = sys.state();
+  row.bed_height = analysis::bed_height(s, sys.params().box, 4.0 * s.mean_radius()).mean;
+  return row;
+}
+}  // namespace
+
+TimeSeriesWriter::TimeSeriesWriter(const std::filesystem::path& file) : file_(file) {
+  out_ = std::make_unique<std::ofstream>(file, std::ios::trunc);
+  if (!*out_) throw OutputError("cannot write " + file.string());
+  *out_ << "t,step,kinetic,rotational,potential,elastic_normal,elastic_tangential,dissipated,"
+           "cohesion_work,total,mean_speed,contacts,coordination,bed_height\n";
+  out_->flush();
+}
+
+void TimeSeriesWriter::on_sample(const Sample& s) {
+  char buf[512];
+  const Energies& e = s.energy;
+  std::snprintf(buf, sizeof buf,
+                "%.10g,%lld,%.10g,%.10g,%.10g,%.10g,%.10g,%.10g,%.10g,%.10g,%.6g,%zu,%.6g,%.8g\n",
+                s.time, (long long)s.step, e.kinetic, e.rotational, e.potential, e.elastic_normal,
+                e.elastic_tangential, e.dissipated, e.cohesion_work, e.total(), s.mean_speed,
+                s.contacts, s.coordination, s.bed_height);
+  *out_ << buf;
+  out_->flush();
+  if (!*out_) throw OutputError("cannot write " + file_.string() + " (disk full?)");
+}
+
 RunResult run_simulation(const Scene& scene, System& sys, RunObserver& observer,
                          const RunOptions& options) {
   using clock = std::chrono::steady_clock;
@@ -131,6 +169,7 @@ RunResult run_simulation(const Scene& scene, System& sys, RunObserver& observer,
   sys.compute_forces();
   emit(false);
   sys.set_record_contacts(false);
+  observer.on_sample(sample(sys, sys.mean_speed()));
 
   RunResult res;
   bool armed = false;  // the settle test starts once the bed has moved
@@ -155,6 +194,7 @@ RunResult run_simulation(const Scene& scene, System& sys, RunObserver& observer,
 
     if (sys.steps() % settle_every == 0) {
       const double v_mean = sys.mean_speed();
+      observer.on_sample(sample(sys, v_mean));
       if (!std::isfinite(v_mean)) {
         res.stop = StopReason::Failed;
         res.message = "the state is no longer finite (NaN/Inf) at step " +
@@ -191,6 +231,7 @@ RunResult run_simulation(const Scene& scene, System& sys, RunObserver& observer,
       }
     }
   }
+  if (sys.steps() % settle_every != 0) observer.on_sample(sample(sys, sys.mean_speed()));
   // The final frame shows the contacts of the last step. A run stopped early did not record
   // them; a force evaluation advances the tangential history, so re-evaluate on a copy.
   if (sys.steps() != last_step) {
@@ -207,8 +248,10 @@ RunResult run_simulation(const Scene& scene, System& sys, RunObserver& observer,
     snap.box = sys.params().box;
     snap.params = &sys.params();
     observer.on_frame(snap);
+    res.final_contacts = copy.contacts();
   } else {
     emit(true);
+    res.final_contacts = sys.contacts();
   }
   sys.set_record_contacts(false);
 
@@ -217,7 +260,7 @@ RunResult run_simulation(const Scene& scene, System& sys, RunObserver& observer,
   res.wall_seconds = std::chrono::duration<double>(clock::now() - t0).count();
   res.particle_steps_per_second =
       res.wall_seconds > 0 ? double(res.steps) * N / res.wall_seconds : 0.0;
-  res.threads = 1;
+  res.threads = sys.threads();
   return res;
 }
 

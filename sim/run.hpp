@@ -4,6 +4,8 @@
 #include <atomic>
 #include <cstdint>
 #include <filesystem>
+#include <fstream>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -54,11 +56,52 @@ struct Progress {
   double max_overlap_ratio = 0;  // max d / R
 };
 
+// A row of the time series, taken every run.settle_check_every steps.
+struct Sample {
+  double time = 0;  // [s]
+  std::int64_t step = 0;
+  Energies energy;
+  double mean_speed = 0;     // [m/s]
+  std::size_t contacts = 0;  // touching pairs and wall contacts
+  double coordination = 0;   // mean coordination number (1.01 (R_i + R_j))
+  double bed_height = 0;     // mean column height of the free surface [m]
+};
+
 class RunObserver {
  public:
   virtual ~RunObserver() = default;
   virtual void on_frame(const Snapshot&) {}
   virtual void on_progress(const Progress&) {}
+  virtual void on_sample(const Sample&) {}
+};
+
+// Forwards every event to each observer in turn.
+class ObserverList : public RunObserver {
+ public:
+  void add(RunObserver* o) { list_.push_back(o); }
+  void on_frame(const Snapshot& s) override {
+    for (RunObserver* o : list_) o->on_frame(s);
+  }
+  void on_progress(const Progress& p) override {
+    for (RunObserver* o : list_) o->on_progress(p);
+  }
+  void on_sample(const Sample& s) override {
+    for (RunObserver* o : list_) o->on_sample(s);
+  }
+
+ private:
+  std::vector<RunObserver*> list_;
+};
+
+// Writes OUT/timeseries.csv, one flushed row per sample (a stopped run keeps every row so far).
+class TimeSeriesWriter : public RunObserver {
+ public:
+  explicit TimeSeriesWriter(const std::filesystem::path& file);
+  void on_sample(const Sample& s) override;
+
+ private:
+  std::filesystem::path file_;
+  std::unique_ptr<std::ofstream> out_;
 };
 
 struct RunOptions {
@@ -74,6 +117,7 @@ struct RunResult {
   double wall_seconds = 0;
   double particle_steps_per_second = 0;
   int threads = 1;
+  std::vector<ContactRecord> final_contacts;  // the contacts of the final state
 };
 
 // Step until t_end, settling, or an interrupt; frames every output.every (and first and last).

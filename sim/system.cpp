@@ -3,6 +3,10 @@
 #include <algorithm>
 #include <cmath>
 
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
 namespace cohpack {
 
 std::array<Wall, 6> box_walls(const Box& box) {
@@ -27,8 +31,10 @@ System::System(SolverParams params, State state)
   base_.k_coh = params_.k_coh;
   base_.vdw = params_.vdw_params;
   if (params_.skin <= 0) params_.skin = 0.5 * state_.mean_radius();
+  threads_ = std::max(1, params_.threads);
   nlist_.configure(params_.vdw ? params_.vdw_params.cutoff : 0.0, params_.skin);
   wall_xi_.assign(6 * state_.size(), Vec3::Zero());
+  wall_energy_.assign(6 * state_.size(), 0.0);
   nlist_.build(state_, params_.box);
   compute_forces();
 }
@@ -48,105 +54,180 @@ PairParams System::wall_params(std::size_t i) const {
 }
 
 template <class Model, bool Record>
-void System::pair_forces() {
+void System::pair_forces(std::size_t i_begin, std::size_t i_end, ThreadTally& tally) {
   State& s = state_;
   const double dt = params_.dt;
-  const std::size_t N = s.size();
-  for (std::size_t i = 0; i < N; ++i) {
+  std::vector<Vec3>& f = tally.f;
+  std::vector<Vec3>& t = tally.t;
+  for (std::size_t i = i_begin; i < i_end; ++i) {
     for (std::uint32_t k = nlist_.start[i]; k < nlist_.start[i + 1]; ++k) {
       const std::uint32_t j = nlist_.j[k];
       const Vec3 delta = s.x[i] - s.x[j];
       const double r2 = delta.squaredNorm();
       const double reach = s.R[i] + s.R[j] + nlist_.reach();
       if (r2 >= reach * reach) {
+        tally.E_diss += nlist_.spring_energy[k];
         nlist_.xi[k].setZero();
+        nlist_.spring_energy[k] = 0;
         continue;
       }
       const double r = std::sqrt(r2);
       const SphereSphere g{delta / r, r, s.R[i], s.R[j]};
       const Kinematics kin{s.v[i] - s.v[j], s.w[i], s.w[j]};
-      const ContactResult c = Model::evaluate(g, kin, pair_params(i, j), nlist_.xi[k], dt);
+      const ContactResult c =
+          Model::evaluate(g, kin, pair_params(i, j), nlist_.xi[k], dt, nlist_.spring_energy[k]);
       nlist_.xi[k] = c.xi;
-      s.f[i] += c.F_i;
-      s.f[j] -= c.F_i;
-      s.t[i] += c.T_i;
-      s.t[j] += c.T_j;
+      nlist_.spring_energy[k] = c.E_t;
+      f[i] += c.F_i;
+      f[j] -= c.F_i;
+      t[i] += c.T_i;
+      t[j] += c.T_j;
+      tally.E_diss += c.P_diss * dt;
+      tally.W_coh += c.P_coh * dt;
       if (c.touching) {
-        ++touching_;
-        max_overlap_ratio_ = std::max(max_overlap_ratio_, c.d / std::min(s.R[i], s.R[j]));
+        ++tally.touching;
+        tally.max_overlap_ratio = std::max(tally.max_overlap_ratio, c.d / std::min(s.R[i], s.R[j]));
       }
       if constexpr (Record) {
         if (c.touching || c.F_coh != 0.0)
-          contacts_.push_back({std::uint32_t(i), std::int32_t(j),
-                               s.x[j] + (s.R[j] - 0.5 * c.d) * g.n, g.n, c.F_n, c.F_t, c.F_coh,
-                               c.d});
+          tally.contacts.push_back({std::uint32_t(i), std::int32_t(j),
+                                    s.x[j] + (s.R[j] - 0.5 * c.d) * g.n, g.n, c.F_n, c.F_t, c.F_coh,
+                                    c.d});
       }
     }
   }
 }
 
 template <class Model, bool Record>
-void System::wall_forces() {
+void System::wall_forces(std::size_t i_begin, std::size_t i_end, ThreadTally& tally) {
   State& s = state_;
   const double dt = params_.dt;
   const double reach = Model::vdw ? params_.vdw_params.cutoff : 0.0;
-  const std::size_t N = s.size();
-  for (std::size_t i = 0; i < N; ++i) {
+  for (std::size_t i = i_begin; i < i_end; ++i) {
     for (int w = 0; w < 6; ++w) {
       const Wall& wall = walls_[w];
       Vec3& xi = wall_xi_[6 * i + w];
+      double& E_t = wall_energy_[6 * i + w];
       const double h = wall.sign * (s.x[i][wall.axis] - wall.position);
       if (h >= s.R[i] + reach) {
+        tally.E_diss += E_t;
         xi.setZero();
+        E_t = 0;
         continue;
       }
       Vec3 n = Vec3::Zero();
       n[wall.axis] = wall.sign;
       const SpherePlane g{n, h, s.R[i]};
       const Kinematics kin{s.v[i], s.w[i], Vec3::Zero()};
-      const ContactResult c = Model::evaluate(g, kin, wall_params(i), xi, dt);
+      const ContactResult c = Model::evaluate(g, kin, wall_params(i), xi, dt, E_t);
       xi = c.xi;
+      E_t = c.E_t;
       s.f[i] += c.F_i;
       s.t[i] += c.T_i;
+      tally.E_diss += c.P_diss * dt;
+      tally.W_coh += c.P_coh * dt;
       if (c.touching) {
-        ++touching_;
-        max_overlap_ratio_ = std::max(max_overlap_ratio_, c.d / s.R[i]);
+        ++tally.touching;
+        tally.max_overlap_ratio = std::max(tally.max_overlap_ratio, c.d / s.R[i]);
       }
       if constexpr (Record) {
         if (c.touching || c.F_coh != 0.0)
-          contacts_.push_back(
+          tally.contacts.push_back(
               {std::uint32_t(i), -1 - w, s.x[i] - h * n, n, c.F_n, c.F_t, c.F_coh, c.d});
       }
     }
   }
 }
 
+// Split particles into one contiguous range per thread with about equal numbers of list entries,
+// so the work is balanced and the partition depends only on the list.
+void System::split_pairs() {
+  const std::size_t N = state_.size();
+  const std::size_t T = std::size_t(threads_);
+  pair_split_.assign(T + 1, N);
+  pair_split_[0] = 0;
+  const double total = double(nlist_.pair_count()) + double(N);
+  std::size_t k = 1;
+  for (std::size_t i = 0; i < N && k < T; ++i) {
+    const double done = double(nlist_.start[i + 1]) + double(i + 1);
+    if (done >= total * double(k) / double(T)) pair_split_[k++] = i + 1;
+  }
+}
+
 void System::compute_forces() {
   State& s = state_;
-  std::fill(s.f.begin(), s.f.end(), Vec3::Zero());
-  std::fill(s.t.begin(), s.t.end(), Vec3::Zero());
+  const std::size_t N = s.size();
+  const int T = threads_;
+  if (tally_.size() != std::size_t(T)) tally_.resize(std::size_t(T));
+  if (pair_split_.size() != std::size_t(T) + 1 || nlist_.builds() != split_build_) {
+    split_pairs();
+    split_build_ = nlist_.builds();
+  }
+  const bool record = record_;
+  const auto run_pairs = [&](ThreadTally& tally, std::size_t b, std::size_t e) {
+    std::visit(
+        [&](auto model) {
+          using M = decltype(model);
+          if (record)
+            pair_forces<M, true>(b, e, tally);
+          else
+            pair_forces<M, false>(b, e, tally);
+        },
+        pair_model_);
+  };
+  const auto run_walls = [&](ThreadTally& tally, std::size_t b, std::size_t e) {
+    std::visit(
+        [&](auto model) {
+          using M = decltype(model);
+          if (record)
+            wall_forces<M, true>(b, e, tally);
+          else
+            wall_forces<M, false>(b, e, tally);
+        },
+        wall_model_);
+  };
+  const auto chunk = [N, T](int k) { return N * std::size_t(k) / std::size_t(T); };
+
+#pragma omp parallel num_threads(T) if (T > 1)
+  {
+#ifdef _OPENMP
+    const int me = omp_get_thread_num();
+#else
+    const int me = 0;
+#endif
+    ThreadTally& tally = tally_[std::size_t(me)];
+    tally.f.assign(N, Vec3::Zero());
+    tally.t.assign(N, Vec3::Zero());
+    tally.contacts.clear();
+    tally.touching = 0;
+    tally.max_overlap_ratio = 0;
+    tally.E_diss = tally.W_coh = 0;
+    run_pairs(tally, pair_split_[std::size_t(me)], pair_split_[std::size_t(me) + 1]);
+#pragma omp barrier
+    // Reduce the per-thread pair forces in thread order, then add each particle's wall contacts.
+    const std::size_t b = chunk(me), e = chunk(me + 1);
+    for (std::size_t i = b; i < e; ++i) {
+      Vec3 fi = tally_[0].f[i], ti = tally_[0].t[i];
+      for (int k = 1; k < T; ++k) {
+        fi += tally_[std::size_t(k)].f[i];
+        ti += tally_[std::size_t(k)].t[i];
+      }
+      s.f[i] = fi;
+      s.t[i] = ti;
+    }
+    run_walls(tally, b, e);  // wall records follow this thread's pair records
+  }
+
   touching_ = 0;
   max_overlap_ratio_ = 0;
   contacts_.clear();
-  const bool record = record_;
-  std::visit(
-      [&](auto model) {
-        using M = decltype(model);
-        if (record)
-          pair_forces<M, true>();
-        else
-          pair_forces<M, false>();
-      },
-      pair_model_);
-  std::visit(
-      [&](auto model) {
-        using M = decltype(model);
-        if (record)
-          wall_forces<M, true>();
-        else
-          wall_forces<M, false>();
-      },
-      wall_model_);
+  for (const ThreadTally& tally : tally_) {
+    touching_ += tally.touching;
+    max_overlap_ratio_ = std::max(max_overlap_ratio_, tally.max_overlap_ratio);
+    E_diss_ += tally.E_diss;
+    W_coh_ += tally.W_coh;
+    if (record) contacts_.insert(contacts_.end(), tally.contacts.begin(), tally.contacts.end());
+  }
 }
 
 void System::step() {
@@ -154,19 +235,61 @@ void System::step() {
   const double dt = params_.dt;
   const double half = 0.5 * dt;
   const Vec3 g = params_.gravity;
-  const std::size_t N = s.size();
-  for (std::size_t i = 0; i < N; ++i) {
+  const std::ptrdiff_t N = std::ptrdiff_t(s.size());
+  const int T = threads_;
+#pragma omp parallel for num_threads(T) if (T > 1) schedule(static)
+  for (std::ptrdiff_t i = 0; i < N; ++i) {
     s.v[i] += (s.f[i] * s.inv_m[i] + g) * half;
     s.w[i] += s.t[i] * (s.inv_I[i] * half);
     s.x[i] += s.v[i] * dt;
   }
   if (nlist_.needs_rebuild(s)) nlist_.build(s, params_.box);
   compute_forces();
-  for (std::size_t i = 0; i < N; ++i) {
+#pragma omp parallel for num_threads(T) if (T > 1) schedule(static)
+  for (std::ptrdiff_t i = 0; i < N; ++i) {
     s.v[i] += (s.f[i] * s.inv_m[i] + g) * half;
     s.w[i] += s.t[i] * (s.inv_I[i] * half);
   }
   ++steps_;
+}
+
+template <class Model>
+void System::add_elastic_energy(Energies& e) const {
+  const State& s = state_;
+  for (std::size_t i = 0; i < s.size(); ++i)
+    for (std::uint32_t k = nlist_.start[i]; k < nlist_.start[i + 1]; ++k) {
+      const std::uint32_t j = nlist_.j[k];
+      const double d = s.R[i] + s.R[j] - (s.x[i] - s.x[j]).norm();
+      if (d > 0) e.elastic_normal += Model::normal_law::elastic_energy(d, pair_params(i, j));
+    }
+}
+
+template <class Model>
+void System::add_wall_elastic_energy(Energies& e) const {
+  const State& s = state_;
+  for (std::size_t i = 0; i < s.size(); ++i)
+    for (int w = 0; w < 6; ++w) {
+      const Wall& wall = walls_[w];
+      const double d = s.R[i] - wall.sign * (s.x[i][wall.axis] - wall.position);
+      if (d > 0) e.elastic_normal += Model::normal_law::elastic_energy(d, wall_params(i));
+    }
+}
+
+Energies System::energies() const {
+  Energies e;
+  const State& s = state_;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    e.kinetic += 0.5 * s.m[i] * s.v[i].squaredNorm();
+    e.rotational += 0.5 / s.inv_I[i] * s.w[i].squaredNorm();
+    e.potential -= s.m[i] * params_.gravity.dot(s.x[i]);
+  }
+  std::visit([&](auto model) { add_elastic_energy<decltype(model)>(e); }, pair_model_);
+  std::visit([&](auto model) { add_wall_elastic_energy<decltype(model)>(e); }, wall_model_);
+  for (double E_t : nlist_.spring_energy) e.elastic_tangential += E_t;
+  for (double E_t : wall_energy_) e.elastic_tangential += E_t;
+  e.dissipated = E_diss_;
+  e.cohesion_work = W_coh_;
+  return e;
 }
 
 double System::mean_speed() const {

@@ -26,6 +26,23 @@ struct SolverParams {
   bool wall_sjkr = false;  // SJKR with the walls
   bool wall_vdw = false;   // sphere-plane vdW with the walls
   double skin = 0;         // Verlet skin [m]; 0 = 0.5 x mean radius
+  int threads = 1;         // OpenMP threads (results bit-identical for a given count)
+};
+
+// Energy account of the bed [J]. dissipated and cohesion_work are accumulated step by step from
+// the contact powers, so total() is conserved up to the integrator's error.
+struct Energies {
+  double kinetic = 0;             // sum 1/2 m v^2
+  double rotational = 0;          // sum 1/2 I w^2
+  double potential = 0;           // sum -m g . x
+  double elastic_normal = 0;      // Hertz 2/5 k_n d^2, Hooke 1/2 k_n d^2
+  double elastic_tangential = 0;  // sum 1/2 k_t |xi|^2
+  double dissipated = 0;          // damping + sliding + rolling, integrated
+  double cohesion_work = 0;       // work done by SJKR + vdW, integrated
+  double total() const {
+    return kinetic + rotational + potential + elastic_normal + elastic_tangential + dissipated -
+           cohesion_work;
+  }
 };
 
 // One wall: the plane x[axis] = position, its normal pointing into the box.
@@ -78,16 +95,31 @@ class System {
   double max_overlap_ratio() const { return max_overlap_ratio_; }  // max d / R_i, last eval
   double mean_speed() const;
   double kinetic_energy() const;  // translational + rotational [J]
+  Energies energies() const;
+  int threads() const { return threads_; }
 
   // Wall history, per particle per wall (6 per particle).
   std::vector<Vec3>& wall_history() { return wall_xi_; }
   const std::vector<Vec3>& wall_history() const { return wall_xi_; }
 
  private:
+  // Per-thread accumulators, reduced in a fixed order so results do not depend on timing.
+  struct ThreadTally {
+    std::vector<Vec3> f, t;  // pair forces and torques of this thread's share
+    std::vector<ContactRecord> contacts;
+    std::size_t touching = 0;
+    double max_overlap_ratio = 0;
+    double E_diss = 0, W_coh = 0;
+  };
   template <class Model, bool Record>
-  void pair_forces();
+  void pair_forces(std::size_t i_begin, std::size_t i_end, ThreadTally& tally);
   template <class Model, bool Record>
-  void wall_forces();
+  void wall_forces(std::size_t i_begin, std::size_t i_end, ThreadTally& tally);
+  template <class Model>
+  void add_elastic_energy(Energies& e) const;
+  template <class Model>
+  void add_wall_elastic_energy(Energies& e) const;
+  void split_pairs();
 
   SolverParams params_;
   State state_;
@@ -96,11 +128,17 @@ class System {
   AnyContactModel pair_model_, wall_model_;
   PairParams base_;  // run-wide constants; R*, m* filled per pair
   std::vector<Vec3> wall_xi_;
+  std::vector<double> wall_energy_;  // tangential spring energy per particle per wall [J]
   std::vector<ContactRecord> contacts_;
   bool record_ = false;
   std::size_t touching_ = 0;
   double max_overlap_ratio_ = 0;
+  double E_diss_ = 0, W_coh_ = 0;  // accumulated dissipation and cohesion work [J]
   std::int64_t steps_ = 0;
+  int threads_ = 1;
+  std::vector<ThreadTally> tally_;
+  std::vector<std::size_t> pair_split_;  // thread k takes i in [split[k], split[k+1])
+  std::int64_t split_build_ = -1;        // list build the split was made for
 };
 
 }  // namespace cohpack

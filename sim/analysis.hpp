@@ -1,0 +1,250 @@
+#pragma once
+// Packing analysis: pure functions of a particle state (and, for pair forces, the contact list).
+// Definitions (issue 4; the paper's ones marked [paper]):
+// - coordination number of i [paper]: the number of particles j != i with
+//   |x_i - x_j| < f (R_i + R_j), f = 1.01 (a parameter); walls are not counted. "touching":
+//   the same with f = 1 (overlap d > 0).
+// - bed height H: the bed is cut into a grid of columns (cell ~ 2 mean diameters); the height of a
+//   column is the highest particle top z + R among the particles centred in it (0 if none); H is
+//   the mean over the columns, H_max the highest top of all.
+// - porosity [paper: void volume / bed volume]: 1 - (particle volume inside the bed box
+//   [0,lx] x [0,ly] x [0,H]) / (lx ly H), the volume inside computed exactly (sphere-box
+//   intersection); pair overlaps (d/R ~ 1e-3) are counted twice. "core": the same in the box
+//   that leaves out bands near the side walls, the floor and the free surface (z = H).
+// - RDF g(r): ordered pairs (i, j != i) of particles centred in the bed box, binned by distance,
+//   divided by the ideal-gas expectation sum_i (N - 1)/V_bed |shell(x_i; r1, r2) ∩ bed box|, so
+//   g -> 1 at large r for uniform random points even in a thin bed.
+// - net contact force of i: |State::f_i| (every force but gravity); at rest |F| = m g.
+// - pair normal force of a contact: |F_n - F_coh|, the normal component of the contact force
+//   (normal law + SJKR/vdW attraction), touching contacts (d > 0) only, walls excluded by
+//   default (AnalysisOptions::contact_force_include_walls). P(f/<f>) is its density in f/<f>.
+#include <cstddef>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "sim/neighbour_list.hpp"
+#include "sim/state.hpp"
+#include "sim/system.hpp"
+
+namespace cohpack::analysis {
+
+// ---------------------------------------------------------------------------------------------
+// Exact geometry
+// ---------------------------------------------------------------------------------------------
+
+// An axis-aligned box [lo, hi] [m].
+struct Aabb {
+  Vec3 lo = Vec3::Zero(), hi = Vec3::Zero();
+  double volume() const;  // 0 when empty [m^3]
+  bool empty() const;     // hi <= lo on some axis
+};
+// The bed box [0,lx] x [0,ly] x [0,height].
+Aabb bed_box(const Box& box, double height);
+
+// Area of the disk of radius r centred at the origin ∩ the rectangle [x0,x1] x [y0,y1], closed
+// form (inclusion-exclusion of quadrant pieces) [m^2].
+double circle_rect_area(double r, double x0, double x1, double y0, double y1);
+
+// Volume of the sphere (centre c, radius R) ∩ the box. The disk-rectangle area A(z) is exact; it is
+// integrated over z by adaptive Gauss-Kronrod (7-15) on the pieces between the heights where A is
+// not smooth (circle tangent to an edge line or through a corner), each piece mapped by
+// z = a + (b - a)(3u^2 - 2u^3), which makes the half-integer power endpoint behaviour smooth.
+// rel_tol is relative to the sphere volume; the default gives machine precision (~1e-15). Spheres
+// whose disk stays inside the rectangle use the closed-form slab formula. [m^3]
+double sphere_box_volume(const Vec3& c, double R, const Aabb& box, double rel_tol = 1e-14);
+
+// Volume of the sphere (centre height cz, radius R) between the planes z0 < z1, closed form. [m^3]
+double sphere_slab_volume(double cz, double R, double z0, double z1);
+
+// Sum over the particles of sphere_box_volume (the particle volume inside the box). [m^3]
+double particle_volume_in_box(const State& s, const Aabb& box, double rel_tol = 1e-14);
+// 1 - particle_volume_in_box / box volume; nullopt when the box is empty.
+std::optional<double> porosity_in_box(const State& s, const Aabb& box);
+
+// ---------------------------------------------------------------------------------------------
+// Histograms
+// ---------------------------------------------------------------------------------------------
+
+struct Histogram {
+  std::vector<double> edges;        // bin edges, counts.size() + 1 of them [unit of the data]
+  std::vector<std::size_t> counts;  // values in [edges[k], edges[k+1]); the last bin is closed
+  std::size_t underflow = 0;        // values below edges.front()
+  std::size_t overflow = 0;         // values above edges.back()
+
+  std::size_t bins() const { return counts.size(); }
+  std::size_t total() const;  // in-range values
+  std::vector<double> centres() const;
+  // counts / (total() * bin width): a probability density [1/unit]; zeros if total() == 0.
+  std::vector<double> density() const;
+};
+
+// `bins` equal bins over [lo, hi] (lo < hi, bins >= 1).
+Histogram histogram(const std::vector<double>& values, double lo, double hi, std::size_t bins);
+// `bins` equal bins over [0, max value] (over [0, 1] when every value is 0 or there are none).
+Histogram histogram_from_zero(const std::vector<double>& values, std::size_t bins);
+// One bin per integer k = 0 .. max value, edges k - 0.5 and k + 0.5 (at least the bin k = 0).
+Histogram histogram_integers(const std::vector<int>& values);
+
+// ---------------------------------------------------------------------------------------------
+// Coordination
+// ---------------------------------------------------------------------------------------------
+
+// Unordered pairs (i < j) with |x_i - x_j| < factor (R_i + R_j).
+std::vector<std::pair<std::size_t, std::size_t>> close_pairs(const State& s, double factor);
+// Per particle: the number of j with |x_i - x_j| < factor (R_i + R_j) (1.01: the paper's).
+std::vector<int> coordination_numbers(const State& s, double factor = 1.01);
+// Mean of the entries of `values` selected by `mask` (all if mask is empty); nullopt if none.
+std::optional<double> mean_of(const std::vector<int>& values, const std::vector<bool>& mask = {});
+std::optional<double> mean_of(const std::vector<double>& values,
+                              const std::vector<bool>& mask = {});
+// True for the particles whose centre lies in the box (closed).
+std::vector<bool> centres_in(const State& s, const Aabb& box);
+
+// ---------------------------------------------------------------------------------------------
+// Bed height and porosity
+// ---------------------------------------------------------------------------------------------
+
+struct BedHeight {
+  double mean = 0;                 // mean over the columns of the highest top z + R [m]
+  double max = 0;                  // highest top of all particles [m]
+  std::size_t nx = 0, ny = 0;      // columns: nx = max(1, round(lx / cell)), same for y
+  std::vector<double> column_top;  // [iy * nx + ix], 0 for a column with no particle [m]
+};
+// cell: the wanted column width [m] (the columns are lx/nx x ly/ny).
+BedHeight bed_height(const State& s, const Box& box, double cell);
+
+// Core box: [w, lx - w] x [w, ly - w] x [f, H - t] for band widths w (side walls), f (floor),
+// t (free surface) [m]; may be empty (thin beds: check Aabb::empty()).
+Aabb core_box(const Box& box, double bed_height, double band_wall, double band_floor,
+              double band_surface);
+
+struct PorosityProfile {
+  std::vector<double> z_edges;   // slice boundaries, 0 .. top [m]
+  std::vector<double> porosity;  // per slice: 1 - particle volume in slice / (lx ly dz)
+};
+// Slices of thickness ~dz (top / dz rounded up, equal widths) from z = 0 to `top` in the box
+// [0,lx] x [0,ly]; exact sphere-slab volumes.
+PorosityProfile porosity_profile(const State& s, const Box& box, double dz, double top);
+
+// ---------------------------------------------------------------------------------------------
+// Radial distribution function
+// ---------------------------------------------------------------------------------------------
+
+struct Rdf {
+  std::vector<double> r_edges;           // [m], bins of equal width from 0 to r_max
+  std::vector<double> g;                 // per bin; 0 where the ideal count is 0
+  std::vector<std::size_t> pair_counts;  // ordered pairs (i, j != i) in the bin
+  std::vector<double> ideal_counts;      // ideal-gas expectation of pair_counts
+  double mean_diameter = 0;              // 2 x mean radius of the particles used [m]
+  std::size_t particles = 0;             // particles centred in the bed box (the references)
+  double number_density = 0;             // particles / bed volume [1/m^3]
+
+  std::vector<double> r_centres() const;  // bin centres [m]
+  std::vector<double> r_over_d() const;   // bin centres / mean_diameter [-]
+};
+// g(r) of the particles centred in `bed`, out to r_max [m] in `bins` bins; shell volumes inside
+// the bed computed with sphere_box_volume (rel_tol, default 1e-10 of the shell's sphere volume).
+Rdf radial_distribution(const State& s, const Aabb& bed, double r_max, std::size_t bins,
+                        double rel_tol = 1e-10);
+
+// ---------------------------------------------------------------------------------------------
+// Forces
+// ---------------------------------------------------------------------------------------------
+
+// |State::f_i| per particle (net contact force: every force but gravity) [N].
+std::vector<double> net_contact_force_magnitudes(const State& s);
+// |F_n - F_coh| of the touching (d > 0) contacts; wall contacts (j < 0) only if include_walls [N].
+std::vector<double> normal_force_magnitudes(const std::vector<ContactRecord>& contacts,
+                                            bool include_walls);
+// Histogram of f / <f> over [0, x_max] (x_max <= 0: the largest f/<f>); density() is P(f/<f>).
+// Empty (no bins) when there are no forces or <f> = 0.
+Histogram normalised_histogram(const std::vector<double>& f, std::size_t bins, double x_max = 0);
+
+// ---------------------------------------------------------------------------------------------
+// Whole analysis of a state
+// ---------------------------------------------------------------------------------------------
+
+struct AnalysisOptions {
+  double critical_factor = 1.01;  // coordination: |x_i - x_j| < f (R_i + R_j) [paper]
+  double column_cell = 2.0;       // bed-height column width [mean diameters]
+  double band_wall = 2.0;         // core: band left out at the side walls [mean radii]
+  double band_floor = 2.0;        // core: band left out at the floor [mean radii]
+  double band_surface = 2.0;      // core: band left out below the free surface H [mean radii]
+  double profile_dz = 0.1;        // porosity profile slice thickness [mean diameters]
+  double rdf_r_max = 5.0;         // RDF range [mean diameters]
+  double rdf_bin = 0.02;          // RDF bin width [mean diameters]
+  std::size_t force_bins = 50;    // bins of the force histograms
+  double pdf_x_max = 0;           // P(f/<f>) range in f/<f>; <= 0: up to the largest
+  bool contact_force_include_walls = false;  // pair normal forces: also the wall contacts
+};
+
+struct Analysis {
+  AnalysisOptions options;
+  std::size_t particles = 0;
+  double mean_radius = 0;  // [m]
+  Box box;
+  // porosity
+  BedHeight height;
+  std::optional<double> porosity_bulk;      // bed box up to height.mean (compare: Tables 2-5)
+  std::optional<double> porosity_bulk_max;  // bed box up to height.max (nullopt: height 0)
+  Aabb core;                                // core box (may be empty)
+  std::optional<double> porosity_core;      // nullopt: core box empty
+  PorosityProfile profile;                  // slices up to height.max
+  // coordination
+  std::vector<int> coordination;  // per particle, factor critical_factor
+  Histogram coordination_histogram;
+  double coordination_mean = 0;                  // over all particles [paper]
+  std::optional<double> coordination_mean_core;  // particles centred in the core box
+  double coordination_mean_touching = 0;         // factor 1 (d > 0), over all particles
+  std::size_t touching_pairs = 0;                // geometric: particle pairs with d > 0
+  std::size_t touching_wall_contacts = 0;        // geometric: particle-wall overlaps d > 0
+  // RDF
+  Rdf rdf;
+  // forces
+  bool net_force_known = true;              // false: the state had no force columns
+  std::vector<double> net_force;            // |F_i| per particle [N]
+  double net_force_mean = 0;                // [N]
+  Histogram net_force_histogram;            // [N]
+  bool contact_forces_known = false;        // false: no contact data (state CSV)
+  std::vector<double> normal_force;         // |F_n - F_coh| per touching contact [N]
+  std::optional<double> normal_force_mean;  // [N]
+  std::size_t contact_count = 0;            // contacts in normal_force (or geometric count)
+  Histogram normal_force_histogram;         // [N]
+  Histogram normal_force_pdf;               // f/<f>; density() = P(f/<f>)
+  std::string note;                         // e.g. why pair forces are missing
+};
+
+// Everything above. contacts == nullptr: pair forces unknown (counts from geometry instead).
+Analysis analyze(const State& s, const std::vector<ContactRecord>* contacts, const Box& box,
+                 const AnalysisOptions& options = {});
+
+// The summary.json `analysis` block (SI): porosity {bulk, bulk_max_height, core (null when the
+// core is empty), bed_height, bed_height_max, core_box}, coordination {mean, mean_core,
+// mean_touching, critical_factor}, net_contact_force {mean_magnitude}, contact_force
+// {mean_normal (null without contact data), count, include_walls}, rdf/definitions notes.
+nlohmann::json to_json(const Analysis& a);
+nlohmann::json analysis_json(const State& s, const std::vector<ContactRecord>& contacts,
+                             const Box& box, const AnalysisOptions& options = {});
+
+// CSV writers (write_file_atomic; OutputError on failure). Histogram columns:
+// <name>_lo,<name>_hi,<name>_centre,count,density.
+void write_histogram_csv(const std::filesystem::path& path, const Histogram& h,
+                         const std::string& name);
+// r_lo_m,r_hi_m,r_m,r_over_d,g,pairs,ideal
+void write_rdf_csv(const std::filesystem::path& path, const Rdf& rdf);
+// z_lo_m,z_hi_m,z_m,porosity
+void write_porosity_profile_csv(const std::filesystem::path& path, const PorosityProfile& p);
+// Into `dir` (created): coordination.csv, rdf.csv, porosity_profile.csv,
+// net_contact_force.csv, and with contact data contact_force.csv, contact_force_pdf.csv.
+void write_analysis_csvs(const Analysis& a, const std::filesystem::path& dir);
+
+// `cohpack analyze STATE.csv`: read a state CSV (masses from density [kg/m^3]), box from the
+// caller; pair forces unknown (note set); net forces unknown if the CSV has no fx,fy,fz columns.
+Analysis analyze_state_csv(const std::filesystem::path& csv, double density, const Box& box,
+                           const AnalysisOptions& options = {});
+
+}  // namespace cohpack::analysis
