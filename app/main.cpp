@@ -145,6 +145,88 @@ int cmd_run(const std::string& file, const std::vector<std::string>& sets,
   }
 }
 
+// The bed box and density of a saved state: --box/--density, else the run folder's summary.json.
+struct StateContext {
+  Box box;
+  double density = 0;
+};
+
+StateContext state_context(const std::filesystem::path& state, const std::string& box_arg,
+                           double density_arg) {
+  StateContext ctx;
+  const std::filesystem::path summary_file = state.parent_path() / "summary.json";
+  nlohmann::json summary;
+  if (std::filesystem::exists(summary_file)) {
+    std::ifstream in(summary_file);
+    try {
+      summary = nlohmann::json::parse(in);
+    } catch (const nlohmann::json::exception& e) {
+      throw InputError(summary_file.string() + ": not valid JSON (" + e.what() +
+                       "); pass --box and --density instead");
+    }
+  }
+  if (!box_arg.empty()) {
+    double l[3];
+    char tail = 0;
+    if (std::sscanf(box_arg.c_str(), "%lf,%lf,%lf%c", &l[0], &l[1], &l[2], &tail) != 3 ||
+        !(l[0] > 0 && l[1] > 0 && l[2] > 0))
+      throw InputError("--box = '" + box_arg + "': expected three lengths > 0, lx,ly,lz in m");
+    ctx.box = {l[0], l[1], l[2]};
+  } else if (summary.contains("bed") && summary["bed"].contains("box")) {
+    const auto& b = summary["bed"]["box"];
+    ctx.box = {b.at(0).get<double>(), b.at(1).get<double>(), b.at(2).get<double>()};
+  } else {
+    throw InputError(state.string() + ": no box size: pass --box lx,ly,lz (no summary.json in " +
+                     state.parent_path().string() + ")");
+  }
+  if (density_arg > 0)
+    ctx.density = density_arg;
+  else if (summary.contains("inputs") && summary["inputs"].contains("material"))
+    ctx.density = summary["inputs"]["material"]["density"].get<double>();
+  else
+    throw InputError(state.string() + ": no particle density: pass --density (no summary.json in " +
+                     state.parent_path().string() + ")");
+  return ctx;
+}
+
+int cmd_analyze(const std::string& state, bool json, const std::string& box_arg, double density,
+                const std::string& out_dir) {
+  const std::filesystem::path path(state);
+  if (!std::filesystem::is_regular_file(path)) throw InputError(state + ": no such state file");
+  if (path.extension() != ".csv")
+    throw InputError(state + ": expected a state CSV (.csv) written by cohpack run");
+  const StateContext ctx = state_context(path, box_arg, density);
+  const analysis::Analysis an = analysis::analyze_state_csv(path, ctx.density, ctx.box);
+  const nlohmann::json j = analysis::to_json(an);
+  if (!out_dir.empty()) {
+    analysis::write_analysis_csvs(an, out_dir);
+    write_file_atomic(std::filesystem::path(out_dir) / "analysis.json", j.dump(2) + "\n");
+  }
+  if (json) {
+    std::cout << j.dump(2) << "\n";
+    return kOk;
+  }
+  const auto num = [](const nlohmann::json& v) {
+    if (v.is_null()) return std::string("n/a");
+    std::ostringstream s;
+    s.precision(6);
+    s << v.get<double>();
+    return s.str();
+  };
+  std::cout << state << ": " << an.particles << " particles\n"
+            << "  porosity bulk " << num(j["porosity"]["bulk"]) << ", bulk (max height) "
+            << num(j["porosity"]["bulk_max_height"]) << ", core " << num(j["porosity"]["core"])
+            << ", bed height " << num(j["porosity"]["bed_height"]) << " m\n"
+            << "  coordination mean " << num(j["coordination"]["mean"]) << ", core "
+            << num(j["coordination"]["mean_core"]) << ", touching "
+            << num(j["coordination"]["mean_touching"]) << "\n"
+            << "  net contact force mean |F| " << num(j["net_contact_force"]["mean_magnitude"])
+            << " N\n"
+            << "  pair normal force mean " << num(j["contact_force"]["mean_normal"]) << " N\n";
+  if (j.contains("note")) std::cout << "  note: " << j["note"].get<std::string>() << "\n";
+  return kOk;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -169,6 +251,18 @@ int main(int argc, char** argv) {
   check->add_option("--set", sets, "override a scene value: section.key=TOML value")
       ->type_name("KEY=VALUE");
 
+  std::string state_file, box_arg;
+  bool as_json = false;
+  double density = 0;
+  CLI::App* analyze =
+      app.add_subcommand("analyze", "porosity, coordination, RDF and forces of a saved state");
+  analyze->add_option("state", state_file, "a state CSV (e.g. OUT/final_state.csv)")->required();
+  analyze->add_flag("--json", as_json, "print the analysis as JSON");
+  analyze->add_option("--box", box_arg, "box lx,ly,lz in m (default: the run's summary.json)");
+  analyze->add_option("--density", density, "particle density in kg/m^3 (default: the run's)")
+      ->check(CLI::PositiveNumber);
+  analyze->add_option("--out,-o", out_dir, "also write the CSVs and analysis.json here");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -179,6 +273,7 @@ int main(int argc, char** argv) {
   try {
     if (*run) return cmd_run(scene_file, sets, out_dir, threads);
     if (*check) return cmd_check(scene_file, sets);
+    if (*analyze) return cmd_analyze(state_file, as_json, box_arg, density, out_dir);
   } catch (const SceneError& e) {
     std::cerr << "error: " << e.what() << "\n";
     return kBadInput;

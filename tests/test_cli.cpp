@@ -250,3 +250,33 @@ TEST_CASE("cli: an output path that cannot be created exits 4", "[cli]") {
   CHECK(r.code == 4);
   CHECK(r.output.find("a_file") != std::string::npos);
 }
+
+TEST_CASE("cli: analyze recomputes a run's analysis from its final state", "[cli]") {
+  const fs::path d = temp_dir("analyze");
+  const fs::path scene = write(d, "tiny.toml", tiny_scene());
+  REQUIRE(
+      cohpack("run " + scene.string() + " --set run.t_end=0.02 --out " + (d / "a").string()).code ==
+      0);
+  const auto summary = nlohmann::json::parse(slurp(d / "a" / "summary.json"));
+  const Result r = cohpack("analyze " + (d / "a" / "final_state.csv").string() + " --json");
+  INFO(r.output);
+  REQUIRE(r.code == 0);
+  const auto j = nlohmann::json::parse(r.output);
+  const auto& live = summary["analysis"];
+  CHECK(j["porosity"]["bulk"].get<double>() == live["porosity"]["bulk"].get<double>());
+  CHECK(j["coordination"]["mean"].get<double>() == live["coordination"]["mean"].get<double>());
+  CHECK(j["porosity"]["bulk"].get<double>() > 0.3);
+  CHECK(j["porosity"]["bulk"].get<double>() < 0.9);
+  // The CSV keeps 17 digits, so the net contact force survives the round trip.
+  CHECK(j["net_contact_force"]["mean_magnitude"].get<double>() ==
+        Approx(live["net_contact_force"]["mean_magnitude"].get<double>()).epsilon(1e-12));
+  // Without the run folder the box must be given.
+  fs::copy_file(d / "a" / "final_state.csv", d / "lone.csv");
+  const Result lone = cohpack("analyze " + (d / "lone.csv").string());
+  CHECK(lone.code == 2);
+  CHECK(lone.output.find("--box") != std::string::npos);
+  CHECK(
+      cohpack("analyze " + (d / "lone.csv").string() + " --box 1e-3,1e-3,x --density 7870").code ==
+      2);
+  CHECK(cohpack("analyze " + (d / "missing.csv").string()).code == 2);
+}
