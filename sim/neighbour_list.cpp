@@ -90,6 +90,13 @@ void NeighbourList::build(const State& s, const Box& box) {
   ++builds_;
 }
 
+std::size_t NeighbourList::memory_bytes() const {
+  return start.capacity() * sizeof(std::uint32_t) + j.capacity() * sizeof(std::uint32_t) +
+         xi.capacity() * sizeof(Vec3) + spring_energy.capacity() * sizeof(double) +
+         x_at_build_.capacity() * sizeof(Vec3) +
+         (cell_start_.capacity() + cell_items_.capacity()) * sizeof(std::uint32_t);
+}
+
 bool NeighbourList::needs_rebuild(const State& s) const {
   if (x_at_build_.size() != s.size()) return true;
   const double limit2 = 0.25 * skin_ * skin_;

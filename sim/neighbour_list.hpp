@@ -28,6 +28,7 @@ class NeighbourList {
   std::int64_t builds() const { return builds_; }
   double skin() const { return skin_; }
   double reach() const { return reach_; }
+  std::size_t memory_bytes() const;
 
   std::vector<std::uint32_t> start;   // entries of particle i: [start[i], start[i+1])
   std::vector<std::uint32_t> j;       // partner index (> i)

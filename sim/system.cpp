@@ -1,6 +1,7 @@
 #include "sim/system.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 
 #ifdef _OPENMP
@@ -8,6 +9,13 @@
 #endif
 
 namespace cohpack {
+
+namespace {
+using clock = std::chrono::steady_clock;
+double seconds(clock::duration d) {
+  return std::chrono::duration<double>(d).count();
+}
+}  // namespace
 
 std::array<Wall, 6> box_walls(const Box& box) {
   return {Wall{0, 0.0, +1.0},    Wall{0, box.lx, -1.0}, Wall{1, 0.0, +1.0},
@@ -54,11 +62,10 @@ PairParams System::wall_params(std::size_t i) const {
 }
 
 template <class Model, bool Record>
-void System::pair_forces(std::size_t i_begin, std::size_t i_end, ThreadTally& tally) {
+void System::pair_forces(std::size_t i_begin, std::size_t i_end, Vec3* f, Vec3* t,
+                         ThreadTally& tally) {
   State& s = state_;
   const double dt = params_.dt;
-  std::vector<Vec3>& f = tally.f;
-  std::vector<Vec3>& t = tally.t;
   for (std::size_t i = i_begin; i < i_end; ++i) {
     for (std::uint32_t k = nlist_.start[i]; k < nlist_.start[i + 1]; ++k) {
       const std::uint32_t j = nlist_.j[k];
@@ -99,44 +106,57 @@ void System::pair_forces(std::size_t i_begin, std::size_t i_end, ThreadTally& ta
 }
 
 template <class Model, bool Record>
-void System::wall_forces(std::size_t i_begin, std::size_t i_end, ThreadTally& tally) {
+void System::wall_forces(std::size_t k_begin, std::size_t k_end, ThreadTally& tally) {
   State& s = state_;
   const double dt = params_.dt;
   const double reach = Model::vdw ? params_.vdw_params.cutoff : 0.0;
-  for (std::size_t i = i_begin; i < i_end; ++i) {
-    for (int w = 0; w < 6; ++w) {
-      const Wall& wall = walls_[w];
-      Vec3& xi = wall_xi_[6 * i + w];
-      double& E_t = wall_energy_[6 * i + w];
-      const double h = wall.sign * (s.x[i][wall.axis] - wall.position);
-      if (h >= s.R[i] + reach) {
-        tally.E_diss += E_t;
-        xi.setZero();
-        E_t = 0;
-        continue;
-      }
-      Vec3 n = Vec3::Zero();
-      n[wall.axis] = wall.sign;
-      const SpherePlane g{n, h, s.R[i]};
-      const Kinematics kin{s.v[i], s.w[i], Vec3::Zero()};
-      const ContactResult c = Model::evaluate(g, kin, wall_params(i), xi, dt, E_t);
-      xi = c.xi;
-      E_t = c.E_t;
-      s.f[i] += c.F_i;
-      s.t[i] += c.T_i;
-      tally.E_diss += c.P_diss * dt;
-      tally.W_coh += c.P_coh * dt;
-      if (c.touching) {
-        ++tally.touching;
-        tally.max_overlap_ratio = std::max(tally.max_overlap_ratio, c.d / s.R[i]);
-      }
-      if constexpr (Record) {
-        if (c.touching || c.F_coh != 0.0)
-          tally.contacts.push_back(
-              {std::uint32_t(i), -1 - w, s.x[i] - h * n, n, c.F_n, c.F_t, c.F_coh, c.d});
-      }
+  for (std::size_t k = k_begin; k < k_end; ++k) {
+    const std::uint32_t i = near_wall_[k].i;
+    const int w = near_wall_[k].wall;
+    const Wall& wall = walls_[w];
+    Vec3& xi = wall_xi_[6 * i + w];
+    double& E_t = wall_energy_[6 * i + w];
+    const double h = wall.sign * (s.x[i][wall.axis] - wall.position);
+    if (h >= s.R[i] + reach) {
+      tally.E_diss += E_t;
+      xi.setZero();
+      E_t = 0;
+      continue;
+    }
+    Vec3 n = Vec3::Zero();
+    n[wall.axis] = wall.sign;
+    const SpherePlane g{n, h, s.R[i]};
+    const Kinematics kin{s.v[i], s.w[i], Vec3::Zero()};
+    const ContactResult c = Model::evaluate(g, kin, wall_params(i), xi, dt, E_t);
+    xi = c.xi;
+    E_t = c.E_t;
+    s.f[i] += c.F_i;
+    s.t[i] += c.T_i;
+    tally.E_diss += c.P_diss * dt;
+    tally.W_coh += c.P_coh * dt;
+    if (c.touching) {
+      ++tally.touching;
+      tally.max_overlap_ratio = std::max(tally.max_overlap_ratio, c.d / s.R[i]);
+    }
+    if constexpr (Record) {
+      if (c.touching || c.F_coh != 0.0)
+        tally.contacts.push_back({i, -1 - w, s.x[i] - h * n, n, c.F_n, c.F_t, c.F_coh, c.d});
     }
   }
+}
+
+// The (particle, wall) pairs that can touch before the next rebuild: a particle moves less than
+// half the skin in that time, so only those within R + reach + skin of a wall are tested.
+void System::find_near_walls() {
+  const State& s = state_;
+  const double reach = (params_.vdw && params_.wall_vdw) ? params_.vdw_params.cutoff : 0.0;
+  near_wall_.clear();
+  for (std::size_t i = 0; i < s.size(); ++i)
+    for (int w = 0; w < 6; ++w) {
+      const Wall& wall = walls_[w];
+      const double h = wall.sign * (s.x[i][wall.axis] - wall.position);
+      if (h < s.R[i] + reach + params_.skin) near_wall_.push_back({std::uint32_t(i), w});
+    }
 }
 
 // Split particles into one contiguous range per thread with about equal numbers of list entries,
@@ -161,31 +181,10 @@ void System::compute_forces() {
   if (tally_.size() != std::size_t(T)) tally_.resize(std::size_t(T));
   if (pair_split_.size() != std::size_t(T) + 1 || nlist_.builds() != split_build_) {
     split_pairs();
+    find_near_walls();
     split_build_ = nlist_.builds();
   }
   const bool record = record_;
-  const auto run_pairs = [&](ThreadTally& tally, std::size_t b, std::size_t e) {
-    std::visit(
-        [&](auto model) {
-          using M = decltype(model);
-          if (record)
-            pair_forces<M, true>(b, e, tally);
-          else
-            pair_forces<M, false>(b, e, tally);
-        },
-        pair_model_);
-  };
-  const auto run_walls = [&](ThreadTally& tally, std::size_t b, std::size_t e) {
-    std::visit(
-        [&](auto model) {
-          using M = decltype(model);
-          if (record)
-            wall_forces<M, true>(b, e, tally);
-          else
-            wall_forces<M, false>(b, e, tally);
-        },
-        wall_model_);
-  };
   const auto chunk = [N, T](int k) { return N * std::size_t(k) / std::size_t(T); };
 
 #pragma omp parallel num_threads(T) if (T > 1)
@@ -196,26 +195,62 @@ void System::compute_forces() {
     const int me = 0;
 #endif
     ThreadTally& tally = tally_[std::size_t(me)];
-    tally.f.assign(N, Vec3::Zero());
-    tally.t.assign(N, Vec3::Zero());
+    // Thread 0 accumulates straight into the state; the others into their own buffers.
+    Vec3* f = s.f.data();
+    Vec3* t = s.t.data();
+    if (me > 0) {
+      tally.f.assign(N, Vec3::Zero());
+      tally.t.assign(N, Vec3::Zero());
+      f = tally.f.data();
+      t = tally.t.data();
+    } else {
+      std::fill(s.f.begin(), s.f.end(), Vec3::Zero());
+      std::fill(s.t.begin(), s.t.end(), Vec3::Zero());
+    }
     tally.contacts.clear();
     tally.touching = 0;
     tally.max_overlap_ratio = 0;
     tally.E_diss = tally.W_coh = 0;
-    run_pairs(tally, pair_split_[std::size_t(me)], pair_split_[std::size_t(me) + 1]);
+    const auto p0 = clock::now();
+    const std::size_t pb = pair_split_[std::size_t(me)], pe = pair_split_[std::size_t(me) + 1];
+    std::visit(
+        [&](auto model) {
+          using M = decltype(model);
+          if (record)
+            pair_forces<M, true>(pb, pe, f, t, tally);
+          else
+            pair_forces<M, false>(pb, pe, f, t, tally);
+        },
+        pair_model_);
 #pragma omp barrier
-    // Reduce the per-thread pair forces in thread order, then add each particle's wall contacts.
+    const auto p1 = clock::now();
+    if (me == 0) timers_.pairs += seconds(p1 - p0);
+    // Add the other threads' pair forces in thread order, then this range's wall contacts.
     const std::size_t b = chunk(me), e = chunk(me + 1);
-    for (std::size_t i = b; i < e; ++i) {
-      Vec3 fi = tally_[0].f[i], ti = tally_[0].t[i];
-      for (int k = 1; k < T; ++k) {
-        fi += tally_[std::size_t(k)].f[i];
-        ti += tally_[std::size_t(k)].t[i];
+    for (int k = 1; k < T; ++k) {
+      const ThreadTally& other = tally_[std::size_t(k)];
+      for (std::size_t i = b; i < e; ++i) {
+        s.f[i] += other.f[i];
+        s.t[i] += other.t[i];
       }
-      s.f[i] = fi;
-      s.t[i] = ti;
     }
-    run_walls(tally, b, e);  // wall records follow this thread's pair records
+    const auto by_particle = [](const NearWall& a, std::size_t i) { return a.i < i; };
+    const std::size_t wb =
+        std::size_t(std::lower_bound(near_wall_.begin(), near_wall_.end(), b, by_particle) -
+                    near_wall_.begin());
+    const std::size_t we =
+        std::size_t(std::lower_bound(near_wall_.begin(), near_wall_.end(), e, by_particle) -
+                    near_wall_.begin());
+    std::visit(
+        [&](auto model) {
+          using M = decltype(model);
+          if (record)
+            wall_forces<M, true>(wb, we, tally);
+          else
+            wall_forces<M, false>(wb, we, tally);
+        },
+        wall_model_);
+    if (me == 0) timers_.reduce_walls += seconds(clock::now() - p1);
   }
 
   touching_ = 0;
@@ -237,19 +272,25 @@ void System::step() {
   const Vec3 g = params_.gravity;
   const std::ptrdiff_t N = std::ptrdiff_t(s.size());
   const int T = threads_;
+  const auto t0 = clock::now();
 #pragma omp parallel for num_threads(T) if (T > 1) schedule(static)
   for (std::ptrdiff_t i = 0; i < N; ++i) {
     s.v[i] += (s.f[i] * s.inv_m[i] + g) * half;
     s.w[i] += s.t[i] * (s.inv_I[i] * half);
     s.x[i] += s.v[i] * dt;
   }
+  const auto t1 = clock::now();
   if (nlist_.needs_rebuild(s)) nlist_.build(s, params_.box);
+  const auto t2 = clock::now();
   compute_forces();
+  const auto t3 = clock::now();
 #pragma omp parallel for num_threads(T) if (T > 1) schedule(static)
   for (std::ptrdiff_t i = 0; i < N; ++i) {
     s.v[i] += (s.f[i] * s.inv_m[i] + g) * half;
     s.w[i] += s.t[i] * (s.inv_I[i] * half);
   }
+  timers_.integrate += seconds(t1 - t0) + seconds(clock::now() - t3);
+  timers_.neighbours += seconds(t2 - t1);
   ++steps_;
 }
 
@@ -290,6 +331,24 @@ Energies System::energies() const {
   e.dissipated = E_diss_;
   e.cohesion_work = W_coh_;
   return e;
+}
+
+namespace {
+template <class T>
+std::size_t bytes(const std::vector<T>& v) {
+  return v.capacity() * sizeof(T);
+}
+}  // namespace
+
+std::size_t System::memory_bytes() const {
+  const State& s = state_;
+  std::size_t b = bytes(s.id) + bytes(s.R) + bytes(s.m) + bytes(s.inv_m) + bytes(s.inv_I) +
+                  bytes(s.x) + bytes(s.v) + bytes(s.w) + bytes(s.f) + bytes(s.t);
+  b += nlist_.memory_bytes();
+  b += bytes(wall_xi_) + bytes(wall_energy_) + bytes(near_wall_) + bytes(contacts_) +
+       bytes(pair_split_);
+  for (const ThreadTally& t : tally_) b += bytes(t.f) + bytes(t.t) + bytes(t.contacts);
+  return b;
 }
 
 double System::mean_speed() const {

@@ -65,6 +65,12 @@ struct ContactRecord {
   double d;        // overlap [m] (negative: vdW across a gap)
 };
 
+// Wall-clock seconds spent in each part of the step, summed since construction (thread 0's view).
+struct StepTimers {
+  double integrate = 0, neighbours = 0, pairs = 0, reduce_walls = 0;
+  double total() const { return integrate + neighbours + pairs + reduce_walls; }
+};
+
 class System {
  public:
   System(SolverParams params, State state);
@@ -96,6 +102,9 @@ class System {
   double mean_speed() const;
   double kinetic_energy() const;  // translational + rotational [J]
   Energies energies() const;
+  const StepTimers& timers() const { return timers_; }
+  // Bytes held by the solver's own data: state, neighbour list, contact history, thread buffers.
+  std::size_t memory_bytes() const;
   int threads() const { return threads_; }
 
   // Wall history, per particle per wall (6 per particle).
@@ -111,10 +120,15 @@ class System {
     double max_overlap_ratio = 0;
     double E_diss = 0, W_coh = 0;
   };
+  struct NearWall {
+    std::uint32_t i;
+    int wall;
+  };
   template <class Model, bool Record>
-  void pair_forces(std::size_t i_begin, std::size_t i_end, ThreadTally& tally);
+  void pair_forces(std::size_t i_begin, std::size_t i_end, Vec3* f, Vec3* t, ThreadTally& tally);
   template <class Model, bool Record>
-  void wall_forces(std::size_t i_begin, std::size_t i_end, ThreadTally& tally);
+  void wall_forces(std::size_t k_begin, std::size_t k_end, ThreadTally& tally);
+  void find_near_walls();
   template <class Model>
   void add_elastic_energy(Energies& e) const;
   template <class Model>
@@ -129,6 +143,7 @@ class System {
   PairParams base_;  // run-wide constants; R*, m* filled per pair
   std::vector<Vec3> wall_xi_;
   std::vector<double> wall_energy_;  // tangential spring energy per particle per wall [J]
+  std::vector<NearWall> near_wall_;  // sorted by particle; rebuilt with the neighbour list
   std::vector<ContactRecord> contacts_;
   bool record_ = false;
   std::size_t touching_ = 0;
@@ -136,6 +151,7 @@ class System {
   double E_diss_ = 0, W_coh_ = 0;  // accumulated dissipation and cohesion work [J]
   std::int64_t steps_ = 0;
   int threads_ = 1;
+  StepTimers timers_;
   std::vector<ThreadTally> tally_;
   std::vector<std::size_t> pair_split_;  // thread k takes i in [split[k], split[k+1])
   std::int64_t split_build_ = -1;        // list build the split was made for

@@ -1,0 +1,454 @@
+// Many-body checks of the solver: energy in an elastic gas, the neighbour list against brute
+// force, history carry-over, determinism, and insertion.
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <numbers>
+#include <vector>
+
+#include "sim/insertion.hpp"
+#include "sim/material.hpp"
+#include "sim/neighbour_list.hpp"
+#include "sim/rng.hpp"
+#include "sim/scene.hpp"
+#include "sim/system.hpp"
+
+using namespace cohpack;
+
+namespace {
+
+constexpr double pi = std::numbers::pi;
+
+Material iron(double e = 0.75, double mu = 0.42, double mu_r = 2e-4) {
+  Material m;
+  m.density = 7870;
+  m.youngs_modulus = 2e11;
+  m.poisson_ratio = 0.29;
+  m.restitution = e;
+  m.friction = mu;
+  m.rolling_friction = mu_r;
+  return m;
+}
+
+ParticlesConfig particles(int count, Distribution dist, double R, double width = 0,
+                          double sigma = 0, double truncate = 3) {
+  ParticlesConfig c;
+  c.count = count;
+  c.distribution = dist;
+  c.radius = R;
+  c.width = width;
+  c.sigma = sigma;
+  c.truncate = truncate;
+  return c;
+}
+
+// Random non-overlapping particles in `box`, with velocity components uniform in [-v, v].
+State random_gas(const ParticlesConfig& cfg, const Box& box, double v, std::uint64_t seed) {
+  Rng rng(seed);
+  State s = insert_random(draw_radii(cfg, rng), box, 7870, rng);
+  for (Vec3& u : s.v) u = Vec3(rng.uniform(-v, v), rng.uniform(-v, v), rng.uniform(-v, v));
+  return s;
+}
+
+std::uint64_t key(std::uint32_t i, std::uint32_t j) {
+  return (std::uint64_t(i) << 32) | j;
+}
+constexpr std::uint32_t kWallKey = 0xFFFFFFF0u;  // key(i, kWallKey + w): particle i, wall w
+
+bool listed(const NeighbourList& nl, std::uint32_t i, std::uint32_t j) {
+  if (i > j) std::swap(i, j);
+  const auto first = nl.j.begin() + nl.start[i], last = nl.j.begin() + nl.start[i + 1];
+  const auto it = std::lower_bound(first, last, j);
+  return it != last && *it == j;
+}
+
+// Every pair with centre distance below R_i + R_j + extra is in the list. Returns the number
+// of such pairs.
+std::size_t check_complete(const NeighbourList& nl, const State& s, double extra) {
+  REQUIRE(nl.start.size() == s.size() + 1);
+  std::size_t count = 0, missing = 0;
+  for (std::uint32_t i = 0; i < s.size(); ++i)
+    for (std::uint32_t j = i + 1; j < s.size(); ++j) {
+      const double cut = s.R[i] + s.R[j] + extra;
+      if ((s.x[i] - s.x[j]).squaredNorm() < cut * cut) {
+        ++count;
+        if (!listed(nl, i, j)) ++missing;
+      }
+    }
+  CHECK(missing == 0);
+  return count;
+}
+
+// The list's own structure: CSR, partners > i, sorted, unique; all within reach + skin at build.
+void check_structure(const NeighbourList& nl, const State& s, bool at_build) {
+  REQUIRE(nl.start.size() == s.size() + 1);
+  REQUIRE(nl.j.size() == nl.xi.size());
+  REQUIRE(nl.start.back() == nl.j.size());
+  std::size_t bad = 0;
+  for (std::uint32_t i = 0; i < s.size(); ++i)
+    for (std::uint32_t k = nl.start[i]; k < nl.start[i + 1]; ++k) {
+      const std::uint32_t j = nl.j[k];
+      if (j <= i || j >= s.size()) ++bad;
+      if (k > nl.start[i] && nl.j[k - 1] >= j) ++bad;
+      if (at_build) {
+        const double cut = s.R[i] + s.R[j] + nl.reach() + nl.skin();
+        if ((s.x[i] - s.x[j]).squaredNorm() >= cut * cut) ++bad;
+      }
+    }
+  CHECK(bad == 0);
+}
+
+}  // namespace
+
+TEST_CASE("elastic frictionless gas conserves kinetic energy", "[system]") {
+  for (NormalModel model : {NormalModel::Hooke, NormalModel::Hertz}) {
+    SolverParams p;
+    p.dt = 5e-9;
+    p.gravity = Vec3::Zero();
+    p.box = Box{1.5e-3, 1.5e-3, 1.5e-3};
+    p.material = iron(1.0, 0.0, 0.0);
+    p.normal = model;
+    p.rolling = true;  // mu_r = 0: must do nothing
+    System sys(p, random_gas(particles(250, Distribution::Uniform, 75e-6, 30e-6), p.box, 1.0, 11));
+    REQUIRE(sys.touching_count() == 0);
+    const double E0 = sys.kinetic_energy();
+    sys.set_record_contacts(true);
+    std::vector<std::uint64_t> now, before;
+    long pair_collisions = 0, wall_collisions = 0, checks = 0;
+    double worst = 0, E_last = E0;
+    int k = 0;
+    for (; k < 2000000 && (pair_collisions < 1200 || sys.touching_count() != 0); ++k) {
+      sys.step();
+      now.clear();
+      for (const ContactRecord& c : sys.contacts())
+        now.push_back(key(c.i, c.j >= 0 ? std::uint32_t(c.j) : kWallKey + std::uint32_t(-1 - c.j)));
+      std::sort(now.begin(), now.end());
+      for (std::uint64_t c : now)
+        if (!std::binary_search(before.begin(), before.end(), c))
+          ++(std::uint32_t(c) >= kWallKey ? wall_collisions : pair_collisions);
+      std::swap(now, before);
+      if (sys.touching_count() == 0) {  // no elastic energy stored: kinetic energy is all
+        E_last = sys.kinetic_energy();
+        worst = std::max(worst, std::abs(E_last / E0 - 1));
+        ++checks;
+      }
+    }
+    double spin = 0;
+    for (const Vec3& w : sys.state().w) spin = std::max(spin, w.norm());
+    INFO(to_string(model) << ": " << k << " steps, " << pair_collisions << " pair and "
+                          << wall_collisions << " wall collisions, worst |dE/E| " << worst
+                          << ", final " << E_last / E0 - 1 << ", checks " << checks);
+    CHECK(pair_collisions >= 1000);
+    CHECK(checks > 1000);
+    CHECK(worst < 1e-4);
+    CHECK(spin == 0.0);  // frictionless: no torques at all
+  }
+}
+
+TEST_CASE("neighbour list against brute force on random configurations", "[system]") {
+  Rng rng(99);
+  const Box boxes[] = {{1e-3, 1e-3, 1e-3}, {2e-3, 0.3e-3, 1e-3}, {0.25e-3, 0.25e-3, 2e-3}};
+  for (const Box& box : boxes) {
+    for (int trial = 0; trial < 4; ++trial) {
+      // Polydisperse, overlapping freely, some centres a little outside the box.
+      State s;
+      for (int i = 0; i < 400; ++i) {
+        const double R = rng.uniform(10e-6, 100e-6);
+        s.add(i,
+              Vec3(rng.uniform(-30e-6, box.lx + 30e-6), rng.uniform(-30e-6, box.ly + 30e-6),
+                   rng.uniform(-30e-6, box.lz + 30e-6)),
+              R, 7870);
+      }
+      NeighbourList nl;
+      const double reach = trial % 2 ? 1e-6 : 0.0, skin = rng.uniform(2e-6, 40e-6);
+      nl.configure(reach, skin);
+      nl.build(s, box);
+      check_structure(nl, s, true);
+      // Exactly the pairs within R_i + R_j + reach + skin.
+      const std::size_t n_in = check_complete(nl, s, reach + skin);
+      CHECK(nl.pair_count() == n_in);
+      CHECK(n_in > 100);
+      CHECK(!nl.needs_rebuild(s));
+      // Moving one particle by more than half the skin asks for a rebuild.
+      s.x[7].x() += 0.51 * skin;
+      CHECK(nl.needs_rebuild(s));
+    }
+  }
+}
+
+TEST_CASE("neighbour list stays complete while System moves the particles", "[system]") {
+  SolverParams p;
+  p.dt = 1e-8;
+  p.gravity = Vec3(0, 0, -9.81);
+  p.box = Box{1.2e-3, 1.2e-3, 1.2e-3};
+  p.material = iron();
+  p.normal = NormalModel::Hooke;
+  p.vdw = true;
+  p.vdw_params = VdwParams{21.1e-20, 1e-10, 8e-6};  // a wide reach, to test it
+  p.rolling = true;
+  p.skin = 6e-6;  // small: rebuilds every ~150 steps at 2 m/s
+  const ParticlesConfig cfg = particles(300, Distribution::Gaussian, 60e-6, 0, 15e-6, 2.5);
+  System sys(p, random_gas(cfg, p.box, 2.0, 5));
+  const NeighbourList& nl = sys.neighbours();
+  REQUIRE(nl.reach() == 8e-6);
+  check_structure(nl, sys.state(), true);
+  check_complete(nl, sys.state(), nl.reach() + nl.skin());
+  std::int64_t builds = nl.builds();
+  long rebuilds_seen = 0, touching_steps = 0;
+  for (int k = 0; k < 4000; ++k) {
+    sys.step();
+    const State& s = sys.state();
+    if (nl.builds() != builds) {  // rebuilt this step, at the current positions
+      builds = nl.builds();
+      ++rebuilds_seen;
+      check_structure(nl, s, true);
+      check_complete(nl, s, nl.reach() + nl.skin());
+    } else {
+      check_structure(nl, s, false);
+    }
+    check_complete(nl, s, nl.reach());
+    if (sys.touching_count() > 0) ++touching_steps;
+  }
+  INFO("rebuilds " << rebuilds_seen << ", steps with contacts " << touching_steps);
+  CHECK(rebuilds_seen >= 10);
+  CHECK(touching_steps > 100);
+}
+
+TEST_CASE("tangential history is carried across a rebuild", "[system]") {
+  SECTION("hand-set histories, particles moved within the skin") {
+    Rng rng(3);
+    State s;
+    const Box box{0.6e-3, 0.6e-3, 0.6e-3};
+    for (int i = 0; i < 300; ++i)
+      s.add(i, Vec3(rng.uniform(0, box.lx), rng.uniform(0, box.ly), rng.uniform(0, box.lz)),
+            rng.uniform(20e-6, 50e-6), 7870);
+    NeighbourList nl;
+    nl.configure(0.0, 20e-6);
+    nl.build(s, box);
+    REQUIRE(nl.pair_count() > 200);
+    const auto tag = [](std::uint32_t i, std::uint32_t j) {
+      return Vec3(1e-9 * i + 1e-12 * j, -1e-9 * j, 1e-15 * (i + j) + 1.0 / 3.0e9);
+    };
+    for (std::uint32_t i = 0; i < s.size(); ++i)
+      for (std::uint32_t k = nl.start[i]; k < nl.start[i + 1]; ++k) nl.xi[k] = tag(i, nl.j[k]);
+    const NeighbourList old = nl;
+    for (Vec3& x : s.x) x += Vec3(rng.uniform(-15e-6, 15e-6), rng.uniform(-15e-6, 15e-6), 0);
+    nl.build(s, box);
+    long kept = 0, fresh = 0, wrong = 0;
+    for (std::uint32_t i = 0; i < s.size(); ++i)
+      for (std::uint32_t k = nl.start[i]; k < nl.start[i + 1]; ++k) {
+        const std::uint32_t j = nl.j[k];
+        if (listed(old, i, j)) {
+          ++kept;
+          if (nl.xi[k] != tag(i, j)) ++wrong;  // bit for bit
+        } else {
+          ++fresh;
+          if (nl.xi[k] != Vec3::Zero()) ++wrong;
+        }
+      }
+    INFO("kept " << kept << " fresh " << fresh);
+    CHECK(wrong == 0);
+    CHECK(kept > 100);
+    CHECK(fresh > 0);
+  }
+
+  SECTION("real contacts in a System keep xi exactly through a forced rebuild") {
+    SolverParams p;
+    p.dt = 1e-8;
+    p.gravity = Vec3(0, 0, -9.81);
+    p.box = Box{1.0e-3, 1.0e-3, 1.0e-3};
+    p.material = iron();
+    p.normal = NormalModel::Hertz;
+    p.vdw = true;  // sticky, so contacts last and build up tangential springs
+    p.vdw_params = VdwParams{21.1e-20, 1e-10, 1e-6};
+    p.rolling = true;
+    // A simple cubic lattice of touching spheres (overlap 1 nm), held together by vdW, with
+    // random velocities and spins: the contacts last and build up tangential springs.
+    const double R = 60e-6, a = 2 * R - 1e-9;
+    State s0;
+    Rng rng(21);
+    for (int x = 0; x < 5; ++x)
+      for (int y = 0; y < 5; ++y)
+        for (int z = 0; z < 5; ++z) {
+          s0.add(long(s0.size()), Vec3(2e-4 + a * x, 2e-4 + a * y, 2e-4 + a * z), R, 7870);
+          s0.v.back() = Vec3(rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1)) * 1e-3;
+          s0.w.back() = Vec3(rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1)) * 20.0;
+        }
+    System sys(p, s0);
+    for (int k = 0; k < 500; ++k) sys.step();
+    NeighbourList copy = sys.neighbours();
+    copy.build(sys.state(), p.box);
+    const NeighbourList& nl = sys.neighbours();
+    const State& s = sys.state();
+    long with_history = 0, wrong = 0;
+    for (std::uint32_t i = 0; i < s.size(); ++i)
+      for (std::uint32_t k = nl.start[i]; k < nl.start[i + 1]; ++k) {
+        if (nl.xi[k] == Vec3::Zero()) continue;
+        ++with_history;
+        const std::uint32_t j = nl.j[k];
+        const auto first = copy.j.begin() + copy.start[i],
+                   last = copy.j.begin() + copy.start[i + 1];
+        const auto it = std::lower_bound(first, last, j);
+        if (it == last || *it != j || copy.xi[std::size_t(it - copy.j.begin())] != nl.xi[k])
+          ++wrong;
+      }
+    INFO("pairs with history " << with_history);
+    CHECK(with_history > 200);
+    CHECK(wrong == 0);
+  }
+}
+
+TEST_CASE("the same initial state gives bit-identical runs", "[system]") {
+  SolverParams p;
+  p.dt = 1e-8;
+  p.gravity = Vec3(0, 0, -9.81);
+  p.box = Box{1.0e-3, 1.0e-3, 1.0e-3};
+  p.material = iron();
+  p.normal = NormalModel::Hertz;
+  p.sjkr = true;
+  p.k_coh = 0.28;
+  p.vdw = true;
+  p.vdw_params = VdwParams{21.1e-20, 1e-10, 1e-6};
+  p.rolling = true;
+  p.wall_sjkr = true;
+  const State init =
+      random_gas(particles(250, Distribution::Gaussian, 60e-6, 0, 8e-6), p.box, 1.0, 8);
+  const auto run = [&](int threads) {
+    p.threads = threads;
+    System sys(p, init);
+    long touching = 0;
+    // Threaded steps cost a few barriers each, slow on a loaded host: fewer of them.
+    const int steps = threads == 1 ? 3000 : 300;
+    for (int k = 0; k < steps; ++k) {
+      sys.step();
+      touching += long(sys.touching_count());
+    }
+    if (threads == 1) CHECK(touching > 1000);
+    return sys.state();
+  };
+  for (int threads : {1, 2}) {
+    INFO("threads " << threads);
+    const State a = run(threads), b = run(threads);
+    CHECK(a.x == b.x);
+    CHECK(a.v == b.v);
+    CHECK(a.w == b.w);
+    CHECK(a.x != init.x);
+  }
+}
+
+TEST_CASE("insertion: radii distributions", "[system]") {
+  Rng rng(17);
+  const double R = 75e-6;
+
+  SECTION("mono") {
+    const std::vector<double> r = draw_radii(particles(500, Distribution::Mono, R), rng);
+    REQUIRE(r.size() == 500);
+    CHECK(std::all_of(r.begin(), r.end(), [R](double x) { return x == R; }));
+    const RadiusStats st = radius_stats(r);
+    CHECK(st.mean == Approx(R).epsilon(1e-14));
+    CHECK(st.std < 1e-12 * R);
+    CHECK(st.min == R);
+    CHECK(st.max == R);
+  }
+
+  SECTION("uniform: the evenly spaced set, shuffled") {
+    const double width = 40e-6;
+    for (int N : {2, 11, 1000}) {
+      std::vector<double> r = draw_radii(particles(N, Distribution::Uniform, R, width), rng);
+      REQUIRE(int(r.size()) == N);
+      const RadiusStats st = radius_stats(r);
+      std::vector<double> sorted = r;
+      std::sort(sorted.begin(), sorted.end());
+      double worst = 0;
+      for (int k = 0; k < N; ++k)
+        worst = std::max(worst, std::abs(sorted[k] - (R - width / 2 + width * k / (N - 1))));
+      CHECK(worst <= 1e-12 * R);
+      CHECK(st.min == Approx(R - width / 2).epsilon(1e-12));
+      CHECK(st.max == Approx(R + width / 2).epsilon(1e-12));
+      CHECK(std::abs(st.mean - R) <= 1e-12 * R);
+      // Sample std of N evenly spaced values: width/sqrt(12) sqrt(N (N + 1)) / (N - 1).
+      CHECK(
+          st.std ==
+          Approx(width / std::sqrt(12.0) * std::sqrt(double(N) * (N + 1)) / (N - 1)).epsilon(1e-9));
+      if (N == 1000) {
+        CHECK(std::abs(st.std / (width / std::sqrt(12.0) * std::sqrt(N / (N - 1.0))) - 1) < 0.01);
+        CHECK(r != sorted);  // random order
+      }
+    }
+  }
+
+  SECTION("gaussian, redrawn outside the truncation") {
+    const int N = 20000;
+    const double sigma = 6.665e-6;
+    for (double truncate : {3.0, 1.0}) {
+      const std::vector<double> r =
+          draw_radii(particles(N, Distribution::Gaussian, R, 0, sigma, truncate), rng);
+      const RadiusStats st = radius_stats(r);
+      // Standard deviation of a normal truncated at +-c: sqrt(1 - 2c phi(c) / (2 Phi(c) - 1)).
+      const double c = truncate;
+      const double phi = std::exp(-0.5 * c * c) / std::sqrt(2 * pi);
+      const double factor = std::sqrt(1 - 2 * c * phi / std::erf(c / std::sqrt(2.0)));
+      INFO("truncate " << truncate << " mean " << st.mean << " std " << st.std << " expected "
+                       << factor * sigma);
+      CHECK(std::abs(st.mean - R) < 4 * sigma / std::sqrt(double(N)));
+      CHECK(std::abs(st.std / (factor * sigma) - 1) < 0.05);
+      CHECK(st.min >= R - truncate * sigma);
+      CHECK(st.max <= R + truncate * sigma);
+      if (truncate == 3.0) {
+        CHECK(std::abs(st.std / sigma - 1) < 0.05);
+      }
+    }
+  }
+}
+
+TEST_CASE("insertion: placement, porosity, seeds, a too-full box", "[system]") {
+  const ParticlesConfig cfg = particles(800, Distribution::Gaussian, 75e-6, 0, 6.665e-6, 3);
+  const double lx = 1.5e-3, ly = 1.5e-3, porosity = 0.75;
+  const auto make = [&](std::uint64_t seed, Box& box) {
+    Rng rng(seed);
+    const std::vector<double> radii = draw_radii(cfg, rng);
+    box = Box{lx, ly, box_height_for_porosity(radii, lx, ly, porosity)};
+    return insert_random(radii, box, 7870, rng);
+  };
+  Box box;
+  const State s = make(42, box);
+  REQUIRE(s.size() == 800);
+  CHECK(std::abs(1 - s.particle_volume() / (box.lx * box.ly * box.lz) - porosity) <= 1e-12);
+
+  long overlaps = 0, outside = 0;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    for (int a = 0; a < 3; ++a) {
+      const double L = a == 0 ? box.lx : a == 1 ? box.ly : box.lz;
+      if (s.x[i][a] - s.R[i] < 0 || s.x[i][a] + s.R[i] > L) ++outside;
+    }
+    for (std::size_t j = i + 1; j < s.size(); ++j)
+      if ((s.x[i] - s.x[j]).norm() < s.R[i] + s.R[j]) ++overlaps;
+    CHECK(s.v[i] == Vec3::Zero());
+    CHECK(s.w[i] == Vec3::Zero());
+    CHECK(s.m[i] == Approx(7870 * 4.0 / 3.0 * pi * std::pow(s.R[i], 3)).epsilon(1e-14));
+  }
+  CHECK(overlaps == 0);
+  CHECK(outside == 0);
+
+  Box box2, box3;
+  const State same = make(42, box2), other = make(43, box3);
+  CHECK(box2.lz == box.lz);
+  CHECK(same.x == s.x);
+  CHECK(same.R == s.R);
+  CHECK(other.x != s.x);
+
+  // A box that cannot hold the particles (random sequential packing stops near 0.38).
+  Rng rng(1);
+  const std::vector<double> radii = draw_radii(particles(400, Distribution::Mono, 75e-6), rng);
+  const Box full{1e-3, 1e-3, box_height_for_porosity(radii, 1e-3, 1e-3, 0.45)};
+  const auto t0 = std::chrono::steady_clock::now();
+  CHECK_THROWS_AS(insert_random(radii, full, 7870, rng, 2000), InsertionError);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  CHECK(seconds < 2.0);
+  // Thinner than a particle.
+  CHECK_THROWS_AS(insert_random(radii, Box{1e-4, 1e-3, 1e-3}, 7870, rng), InsertionError);
+}
