@@ -14,6 +14,7 @@
 #include "sim/fileio.hpp"
 #include "sim/run.hpp"
 #include "sim/state_io.hpp"
+#include "viz/viz.hpp"
 
 namespace {
 
@@ -89,6 +90,7 @@ int cmd_run(const std::string& file, const std::vector<std::string>& sets,
   // Everything that can fail on input happens before anything is written.
   const InitialBed bed = make_initial_bed(scene);
   const std::filesystem::path out = output_dir(scene, out_arg);
+  const std::unique_ptr<RunObserver> outputs = viz::make_output_observer(scene, out);
   ensure_directory(out);
   write_file_atomic(out / "scene.toml", scene.resolved_toml);
   std::ofstream log(out / "log.txt");
@@ -97,6 +99,7 @@ int cmd_run(const std::string& file, const std::vector<std::string>& sets,
   ObserverList observers;
   observers.add(&console);
   observers.add(&timeseries);
+  observers.add(outputs.get());
   {
     char buf[256];
     std::snprintf(buf, sizeof buf,
@@ -124,8 +127,10 @@ int cmd_run(const std::string& file, const std::vector<std::string>& sets,
   std::signal(SIGTERM, SIG_DFL);
 
   write_state_csv(out / "final_state.csv", sys.state());
+  // The plots were made from the final frame's analysis; reuse it rather than analyse twice.
+  const analysis::Analysis* plotted = viz::final_analysis(*outputs);
   const analysis::Analysis an =
-      analysis::analyze(sys.state(), &res.final_contacts, sys.params().box);
+      plotted ? *plotted : analysis::analyze(sys.state(), &res.final_contacts, sys.params().box);
   analysis::write_analysis_csvs(an, out / "analysis");
   nlohmann::json summary = run_summary(scene, bed, sys, res);
   summary["analysis"] = analysis::to_json(an);
@@ -251,6 +256,15 @@ int main(int argc, char** argv) {
   check->add_option("--set", sets, "override a scene value: section.key=TOML value")
       ->type_name("KEY=VALUE");
 
+  std::string frame_file, color_by = "force_magnitude", camera = "iso", size = "1200x900", png_out;
+  CLI::App* render = app.add_subcommand("render", "render a saved .vtp frame to a PNG (headless)");
+  render->add_option("frame", frame_file, "a particle frame (OUT/frames/particles_NNNNNN.vtp)")
+      ->required();
+  render->add_option("--color-by", color_by, "point array to colour by (default force_magnitude)");
+  render->add_option("--camera", camera, "iso, front or top (default iso)");
+  render->add_option("--size", size, "image size WxH (default 1200x900)");
+  render->add_option("-o,--out", png_out, "output PNG")->required();
+
   std::string state_file, box_arg;
   bool as_json = false;
   double density = 0;
@@ -274,6 +288,10 @@ int main(int argc, char** argv) {
     if (*run) return cmd_run(scene_file, sets, out_dir, threads);
     if (*check) return cmd_check(scene_file, sets);
     if (*analyze) return cmd_analyze(state_file, as_json, box_arg, density, out_dir);
+    if (*render) {
+      const auto [w, h] = viz::parse_image_size(size);
+      return viz::render_frame_command(frame_file, color_by, camera, w, h, png_out);
+    }
   } catch (const SceneError& e) {
     std::cerr << "error: " << e.what() << "\n";
     return kBadInput;

@@ -42,9 +42,11 @@ CheckReport check_scene(const Scene& s, double lz, double mean_R, double min_R, 
   pp.v_ch = s.contact.characteristic_velocity;
   pp.R_star = effective_radius(R, R);
   pp.m_star = effective_mass(m, m);
+  set_hooke_constants(pp);
   PairParams wall = pp;
   wall.R_star = R;
   wall.m_star = m;
+  set_hooke_constants(wall);
 
   rows.push_back({"Y* (effective Young's modulus)", pp.Y_star, "Pa", ""});
   rows.push_back({"G* (effective shear modulus)", pp.G_star, "Pa", ""});

@@ -29,6 +29,8 @@ struct PairParams {
   double v_ch = 1;    // Hooke characteristic velocity [m/s]
   double k_coh = 0;   // SJKR cohesion energy density k [J/m^3]
   VdwParams vdw;
+  double k_hooke = 0;  // Hooke k_n of this pair [N/m]: set by set_hooke_constants
+  double g_hooke = 0;  // Hooke g_n of this pair [kg/s]: set by set_hooke_constants
 };
 
 // Result of a normal law: the force and the tangential coefficients it implies.
@@ -77,23 +79,22 @@ struct HertzNormal {
 double hooke_stiffness(double R_star, double m_star, double Y_star, double v_ch);
 // Hooke damping g_n = sqrt(4 m* k_n ln^2 e / (ln^2 e + pi^2)) = 2 |beta| sqrt(m* k_n) [kg/s].
 double hooke_damping(double m_star, double k_n, double beta);
+// Hooke's k_n and g_n depend only on the pair, so they are computed once per pair, not per step.
+void set_hooke_constants(PairParams& p);
 
-// "Gran-Hooke-History": F_n = k_n d - g_n v_n, k_t = k_n, g_t = g_n.
+// "Gran-Hooke-History": F_n = k_n d - g_n v_n, k_t = k_n, g_t = g_n (k_n, g_n from
+// set_hooke_constants).
 struct HookeNormal {
   static NormalForce evaluate(double d, double v_n, const PairParams& p) {
-    const double k_n = hooke_stiffness(p.R_star, p.m_star, p.Y_star, p.v_ch);
-    const double g_n = hooke_damping(p.m_star, k_n, p.beta);
     NormalForce out;
-    out.F_el = k_n * d;
-    out.F_n = out.F_el - g_n * v_n;
-    out.k_t = k_n;
-    out.g_t = g_n;
+    out.F_el = p.k_hooke * d;
+    out.F_n = out.F_el - p.g_hooke * v_n;
+    out.k_t = p.k_hooke;
+    out.g_t = p.g_hooke;
     return out;
   }
   // Elastic energy stored at overlap d: 1/2 k_n d^2 [J].
-  static double elastic_energy(double d, const PairParams& p) {
-    return 0.5 * hooke_stiffness(p.R_star, p.m_star, p.Y_star, p.v_ch) * d * d;
-  }
+  static double elastic_energy(double d, const PairParams& p) { return 0.5 * p.k_hooke * d * d; }
 };
 
 struct TangentialForce {
@@ -105,26 +106,66 @@ struct TangentialForce {
 // Tangential spring with history and Coulomb limit (Eq. 6): xi += v_t dt, projected on the
 // tangent plane; trial F_t = -k_t xi; if k_t|xi| > mu|F_n| it slides (scaled to mu|F_n|, xi
 // rewound to -F_t/k_t, no damping), else damping -g_t v_t is added after the test.
-TangentialForce tangential_history(const Vec3& xi_in, const Vec3& v_t, const Vec3& n, double k_t,
-                                   double g_t, double F_n, double mu, double dt);
+inline TangentialForce tangential_history(const Vec3& xi_in, const Vec3& v_t, const Vec3& n,
+                                          double k_t, double g_t, double F_n, double mu,
+                                          double dt) {
+  TangentialForce out;
+  Vec3 xi = xi_in + v_t * dt;
+  xi -= xi.dot(n) * n;
+  Vec3 F_t = -k_t * xi;
+  const double F_max = mu * std::abs(F_n);
+  const double F_trial2 = F_t.squaredNorm();
+  if (F_trial2 > F_max * F_max) {
+    F_t *= F_max / std::sqrt(F_trial2);
+    xi = -F_t / k_t;
+    out.sliding = true;
+  } else {
+    F_t -= g_t * v_t;
+  }
+  out.F_t = F_t;
+  out.xi = xi;
+  return out;
+}
 
 // SJKR contact area of two intersecting spheres with centre distance r (Eq. 8) [m^2].
-double sjkr_area_sphere_sphere(double r, double R_i, double R_j);
-// SJKR contact area of a sphere whose centre is h from a plane: pi (R^2 - h^2) [m^2].
-double sjkr_area_sphere_plane(double R, double h);
-// SJKR cohesive force magnitude k A (Eq. 7), attractive [N].
-inline double sjkr_force(double k, double A) {
-  return k * A;
+inline double sjkr_area_sphere_sphere(double r, double R_i, double R_j) {
+  return -0.25 * 3.14159265358979323846 * (r - R_i - R_j) * (r + R_i - R_j) * (r - R_i + R_j) *
+         (r + R_i + R_j) / (r * r);
 }
+// SJKR contact area of a sphere whose centre is h from a plane: pi (R^2 - h^2) [m^2].
+inline double sjkr_area_sphere_plane(double R, double h) {
+  return 3.14159265358979323846 * (R * R - h * h);
+}
+// SJKR cohesive force magnitude k A (Eq. 7), attractive [N].
+inline double sjkr_force(double k, double A) { return k * A; }
 
 // van der Waals attraction between two spheres at surface gap h (Eq. 9), h clamped below at
 // h_min, zero beyond the cut-off gap. Magnitude [N] (attractive).
-double vdw_sphere_sphere(double h, double R_i, double R_j, const VdwParams& p);
+inline double vdw_sphere_sphere(double h, double R_i, double R_j, const VdwParams& p) {
+  if (h > p.cutoff) return 0.0;
+  h = h > p.h_min ? h : p.h_min;
+  const double s = h * h + 2.0 * R_i * h + 2.0 * R_j * h;
+  const double t = s + 4.0 * R_i * R_j;
+  const double R3 = R_i * R_i * R_i * R_j * R_j * R_j;
+  return p.H_a / 6.0 * 64.0 * R3 * (h + R_i + R_j) / (s * s * t * t);
+}
 // Sphere-plane van der Waals: 2 H_a R^3 / (3 h^2 (h + 2R)^2), same clamp and cut-off [N].
-double vdw_sphere_plane(double h, double R, const VdwParams& p);
+inline double vdw_sphere_plane(double h, double R, const VdwParams& p) {
+  if (h > p.cutoff) return 0.0;
+  h = h > p.h_min ? h : p.h_min;
+  const double q = h + 2.0 * R;
+  return 2.0 * p.H_a * R * R * R / (3.0 * h * h * q * q);
+}
 
 // CDT rolling resistance (Eq. 12): T = mu_r F_el R* w_rel/|w_rel| with its component along n
 // removed. Returned T is subtracted from i's torque and added to j's [N m].
-Vec3 cdt_torque(const Vec3& w_rel, const Vec3& n, double F_el, double R_star, double mu_r);
+inline Vec3 cdt_torque(const Vec3& w_rel, const Vec3& n, double F_el, double R_star,
+                       double mu_r) {
+  const double w = w_rel.norm();
+  if (w == 0.0) return Vec3::Zero();
+  Vec3 T = (mu_r * F_el * R_star / w) * w_rel;
+  T -= T.dot(n) * n;
+  return T;
+}
 
 }  // namespace cohpack

@@ -51,6 +51,7 @@ PairParams System::pair_params(std::size_t i, std::size_t j) const {
   PairParams p = base_;
   p.R_star = effective_radius(state_.R[i], state_.R[j]);
   p.m_star = effective_mass(state_.m[i], state_.m[j]);
+  set_hooke_constants(p);
   return p;
 }
 
@@ -58,7 +59,19 @@ PairParams System::wall_params(std::size_t i) const {
   PairParams p = base_;
   p.R_star = state_.R[i];
   p.m_star = state_.m[i];
+  set_hooke_constants(p);
   return p;
+}
+
+void System::cache_pair_constants() {
+  pair_const_.resize(nlist_.pair_count());
+  for (std::size_t i = 0; i < state_.size(); ++i)
+    for (std::uint32_t k = nlist_.start[i]; k < nlist_.start[i + 1]; ++k)
+      pair_const_[k] = constants_of(pair_params(i, nlist_.j[k]));
+  if (wall_const_.size() != state_.size()) {
+    wall_const_.resize(state_.size());
+    for (std::size_t i = 0; i < state_.size(); ++i) wall_const_[i] = constants_of(wall_params(i));
+  }
 }
 
 template <class Model, bool Record>
@@ -81,8 +94,8 @@ void System::pair_forces(std::size_t i_begin, std::size_t i_end, Vec3* f, Vec3* 
       const double r = std::sqrt(r2);
       const SphereSphere g{delta / r, r, s.R[i], s.R[j]};
       const Kinematics kin{s.v[i] - s.v[j], s.w[i], s.w[j]};
-      const ContactResult c =
-          Model::evaluate(g, kin, pair_params(i, j), nlist_.xi[k], dt, nlist_.spring_energy[k]);
+      const ContactResult c = Model::evaluate(g, kin, params_with(pair_const_[k]), nlist_.xi[k],
+                                              dt, nlist_.spring_energy[k]);
       nlist_.xi[k] = c.xi;
       nlist_.spring_energy[k] = c.E_t;
       f[i] += c.F_i;
@@ -127,7 +140,7 @@ void System::wall_forces(std::size_t k_begin, std::size_t k_end, ThreadTally& ta
     n[wall.axis] = wall.sign;
     const SpherePlane g{n, h, s.R[i]};
     const Kinematics kin{s.v[i], s.w[i], Vec3::Zero()};
-    const ContactResult c = Model::evaluate(g, kin, wall_params(i), xi, dt, E_t);
+    const ContactResult c = Model::evaluate(g, kin, params_with(wall_const_[i]), xi, dt, E_t);
     xi = c.xi;
     E_t = c.E_t;
     s.f[i] += c.F_i;
@@ -182,6 +195,7 @@ void System::compute_forces() {
   if (pair_split_.size() != std::size_t(T) + 1 || nlist_.builds() != split_build_) {
     split_pairs();
     find_near_walls();
+    cache_pair_constants();
     split_build_ = nlist_.builds();
   }
   const bool record = record_;
@@ -345,6 +359,7 @@ std::size_t System::memory_bytes() const {
   std::size_t b = bytes(s.id) + bytes(s.R) + bytes(s.m) + bytes(s.inv_m) + bytes(s.inv_I) +
                   bytes(s.x) + bytes(s.v) + bytes(s.w) + bytes(s.f) + bytes(s.t);
   b += nlist_.memory_bytes();
+  b += bytes(pair_const_) + bytes(wall_const_);
   b += bytes(wall_xi_) + bytes(wall_energy_) + bytes(near_wall_) + bytes(contacts_) +
        bytes(pair_split_);
   for (const ThreadTally& t : tally_) b += bytes(t.f) + bytes(t.t) + bytes(t.contacts);

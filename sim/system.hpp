@@ -120,6 +120,22 @@ class System {
     double max_overlap_ratio = 0;
     double E_diss = 0, W_coh = 0;
   };
+  // The per-pair part of PairParams, computed when the list is rebuilt (radii never change).
+  struct PairConst {
+    double R_star, m_star, k_hooke, g_hooke;
+  };
+  PairParams params_with(const PairConst& c) const {
+    PairParams p = base_;
+    p.R_star = c.R_star;
+    p.m_star = c.m_star;
+    p.k_hooke = c.k_hooke;
+    p.g_hooke = c.g_hooke;
+    return p;
+  }
+  static PairConst constants_of(const PairParams& p) {
+    return {p.R_star, p.m_star, p.k_hooke, p.g_hooke};
+  }
+  void cache_pair_constants();
   struct NearWall {
     std::uint32_t i;
     int wall;
@@ -143,7 +159,9 @@ class System {
   PairParams base_;  // run-wide constants; R*, m* filled per pair
   std::vector<Vec3> wall_xi_;
   std::vector<double> wall_energy_;  // tangential spring energy per particle per wall [J]
-  std::vector<NearWall> near_wall_;  // sorted by particle; rebuilt with the neighbour list
+  std::vector<NearWall> near_wall_;
+  std::vector<PairConst> pair_const_;  // aligned with the neighbour-list entries
+  std::vector<PairConst> wall_const_;  // per particle  // sorted by particle; rebuilt with the neighbour list
   std::vector<ContactRecord> contacts_;
   bool record_ = false;
   std::size_t touching_ = 0;

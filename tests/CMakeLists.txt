@@ -7,3 +7,4 @@ target_compile_definitions(cohpack_tests PRIVATE
 add_dependencies(cohpack_tests cohpack)
 include(Catch)
 catch_discover_tests(cohpack_tests WORKING_DIRECTORY ${PROJECT_BINARY_DIR})
+add_subdirectory(viz)

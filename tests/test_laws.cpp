@@ -63,6 +63,7 @@ PairParams iron_pair(double R_i, double R_j) {
   p.beta = -0.09119050964042538;
   p.mu = mat.friction;
   p.mu_r = mat.rolling_friction;
+  set_hooke_constants(p);
   return p;
 }
 

@@ -1,0 +1,171 @@
+// Headless renders with DISPLAY unset: size, not blank, colours spanning the colour map; the
+// `cohpack render` command and its errors.
+#include <catch2/catch.hpp>
+#include <fstream>
+
+#include <vtkPolyData.h>
+
+#include "helpers.hpp"
+#include "sim/fileio.hpp"
+#include "viz/render.hpp"
+#include "viz/vtk_output.hpp"
+
+using namespace cohpack;
+using Catch::Matchers::Contains;
+using vizt::TempDir;
+
+namespace {
+
+// An 11 x 8 x 3 lattice filling the box footprint; |F| rising along x from 0 to 1 uN, so a top
+// view shows 0, 0.1, ..., 1 of the colour map.
+struct Bed {
+  State state = make_state();
+  Box box{1.1e-3, 8e-4, 3e-4};  // the bed fills the box
+  static State make_state() {
+    State s = vizt::lattice(11, 8, 3, 5e-5);
+    for (std::size_t i = 0; i < s.size(); ++i) s.f[i] = Vec3(0, 0, double(i % 11) / 10 * 1e-6);
+    return s;
+  }
+  vtkSmartPointer<vtkPolyData> frame() const {
+    return viz::particles_polydata(state, std::vector<int>(state.size(), 4), 0.01, box);
+  }
+};
+
+// Fraction of non-white pixels inside the bounding rectangle of the non-white pixels in the
+// scene part of the image (left of the scalar bar strip, below the caption); the rectangle's
+// share of that part's width.
+struct Coverage {
+  double filled = 0, width_share = 0;
+};
+Coverage coverage(vtkImageData* img) {
+  const auto [w, h] = vizt::size_of(img);
+  const int xs = int(0.80 * w), ys = int(0.90 * h);
+  int x0 = w, x1 = -1, y0 = h, y1 = -1;
+  for (int y = 0; y < ys; ++y)
+    for (int x = 0; x < xs; ++x)
+      if (!vizt::is_white(vizt::pixel(img, x, y))) {
+        x0 = std::min(x0, x);
+        x1 = std::max(x1, x);
+        y0 = std::min(y0, y);
+        y1 = std::max(y1, y);
+      }
+  if (x1 < 0) return {};
+  long n = 0, in = 0;
+  for (int y = y0; y <= y1; ++y)
+    for (int x = x0; x <= x1; ++x, ++n)
+      if (!vizt::is_white(vizt::pixel(img, x, y))) ++in;
+  return {double(in) / double(n), double(x1 - x0 + 1) / xs};
+}
+
+}  // namespace
+
+TEST_CASE("render: PNG of the requested size, not blank, with DISPLAY unset", "[render]") {
+  vizt::no_display();
+  TempDir tmp;
+  const Bed bed;
+  const auto frame = bed.frame();
+  for (const std::string camera : {"top", "iso", "front"}) {
+    INFO(camera);
+    viz::RenderOptions o;
+    o.camera = camera;
+    o.width = 480;
+    o.height = 360;
+    const auto png = tmp / ("bed_" + camera + ".png");
+    viz::render_particles(frame, bed.box, o, png);
+    REQUIRE(std::filesystem::exists(png));
+    const auto img = vizt::read_png(png);
+    CHECK(vizt::size_of(img) == std::array<int, 2>{480, 360});
+    const Coverage c = coverage(img);
+    CHECK(c.width_share > 0.6);  // the bed fills the picture
+    // Inside the bed's projection: spheres, not background. The top and front views project the
+    // bed on a rectangle (a square lattice covers pi/4 of it, plus the layers behind), the iso
+    // view on a hexagon filling ~3/4 of its bounding rectangle.
+    CHECK(c.filled > (camera == "iso" ? 0.55 : 0.75));
+  }
+}
+
+TEST_CASE("render: colours span the colour map when the forces differ", "[render]") {
+  vizt::no_display();
+  const Bed bed;
+  viz::RenderOptions o;
+  o.camera = "top";
+  o.width = 400;
+  o.height = 300;
+  const auto img = viz::render_particles_image(bed.frame(), bed.box, o);
+  const auto [w, h] = vizt::size_of(img);
+  double lo_rgb[3], mid_rgb[3], hi_rgb[3];
+  viz::colormap_rgb(0.0, lo_rgb);
+  viz::colormap_rgb(0.5, mid_rgb);
+  viz::colormap_rgb(1.0, hi_rgb);
+  double best_lo = 9, best_mid = 9, best_hi = 9;
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < int(0.8 * w); ++x) {
+      const auto c = vizt::pixel(img, x, y);
+      best_lo = std::min(best_lo, vizt::distance(c, lo_rgb));
+      best_mid = std::min(best_mid, vizt::distance(c, mid_rgb));
+      best_hi = std::min(best_hi, vizt::distance(c, hi_rgb));
+    }
+  CHECK(best_lo < 0.08);
+  CHECK(best_mid < 0.08);
+  CHECK(best_hi < 0.08);
+
+  // Equal forces: every sphere the same colour (the middle of the map), no crash.
+  State s = bed.state;
+  for (auto& f : s.f) f = Vec3(0, 0, 1e-6);
+  const auto flat = viz::render_particles_image(
+      viz::particles_polydata(s, std::vector<int>(s.size(), 0), 0, bed.box), bed.box, o);
+  CHECK(vizt::size_of(flat) == std::array<int, 2>{400, 300});
+}
+
+TEST_CASE("render command: a saved frame to PNG, errors name the file and array", "[render]") {
+  vizt::no_display();
+  TempDir tmp;
+  const Bed bed;
+  const auto frame = tmp / "particles_000001.vtp";
+  viz::write_vtp(bed.frame(), frame);
+  const auto out = tmp / "out.png";
+  CHECK(viz::render_frame_command(frame, "speed", "front", 320, 240, out) == 0);
+  CHECK(vizt::size_of(vizt::read_png(out)) == std::array<int, 2>{320, 240});
+  CHECK(viz::render_frame_command(frame, "velocity", "iso", 200, 200, out) == 0);
+
+  const auto missing = tmp / "missing.vtp";
+  CHECK_THROWS_MATCHES(
+      viz::render_frame_command(missing, "force_magnitude", "iso", 320, 240, out), InputError,
+      Catch::Matchers::Message("cannot read " + missing.string() + ": no such file"));
+  std::ofstream(tmp / "bad.vtp") << "<VTKFile type=\"PolyData\"";
+  CHECK_THROWS_AS(
+      viz::render_frame_command(tmp / "bad.vtp", "force_magnitude", "iso", 320, 240, out),
+      InputError);
+  try {
+    viz::render_frame_command(frame, "pressure", "iso", 320, 240, out);
+    FAIL("no error for an unknown array");
+  } catch (const InputError& e) {
+    CHECK_THAT(e.what(),
+               Contains(frame.string()) && Contains("'pressure'") && Contains("force_magnitude"));
+  }
+  CHECK_THROWS_WITH(viz::render_frame_command(frame, "speed", "side", 320, 240, out),
+                    Contains("side"));
+  CHECK_THROWS_AS(viz::render_frame_command(frame, "speed", "iso", 4, 4, out), InputError);
+  std::ofstream(tmp / "afile") << "x";
+  CHECK_THROWS_AS(
+      viz::render_frame_command(frame, "speed", "iso", 320, 240, tmp / "afile" / "out.png"),
+      OutputError);
+}
+
+TEST_CASE("image sizes: WxH", "[render]") {
+  CHECK(viz::parse_image_size("1200x900") == std::pair<int, int>{1200, 900});
+  CHECK(viz::parse_image_size("64X48") == std::pair<int, int>{64, 48});
+  for (const char* bad : {"1200", "1200x", "x900", "1200x900x3", "10x10", "1200*900", "a x b"})
+    CHECK_THROWS_WITH(viz::parse_image_size(bad), Contains(std::string("'") + bad + "'"));
+}
+
+TEST_CASE("render: an empty bed is just the box", "[render]") {
+  vizt::no_display();
+  const Box box{1e-3, 1e-3, 1e-3};
+  viz::RenderOptions o;
+  o.width = 200;
+  o.height = 150;
+  const auto img =
+      viz::render_particles_image(viz::particles_polydata(State{}, {}, 0, box), box, o);
+  CHECK(vizt::size_of(img) == std::array<int, 2>{200, 150});
+}

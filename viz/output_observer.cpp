@@ -1,0 +1,142 @@
+// The run observer that writes a run's VTK series, renders and plots (see viz/viz.hpp).
+#include <algorithm>
+#include <cstdio>
+#include <optional>
+
+#include <vtkPolyData.h>
+
+#include "sim/analysis.hpp"
+#include "sim/fileio.hpp"
+#include "viz/paraview_script.hpp"
+#include "viz/plots.hpp"
+#include "viz/render.hpp"
+#include "viz/viz.hpp"
+#include "viz/vtk_output.hpp"
+
+namespace cohpack::viz {
+
+namespace {
+
+std::string numbered(const char* stem, int frame) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%s_%06d", stem, frame);
+  return buf;
+}
+
+class OutputObserver : public RunObserver {
+ public:
+  OutputObserver(const Scene& scene, std::filesystem::path out)
+      : cfg_(scene.output),
+        run_name_(scene.run.name),
+        out_(std::move(out)),
+        particles_pvd_(out_ / "particles.pvd"),
+        contacts_pvd_(out_ / "contacts.pvd") {
+    const auto& arrays = particle_arrays();
+    if (std::none_of(arrays.begin(), arrays.end(),
+                     [&](const ArrayInfo& a) { return cfg_.color_by == a.name; }))
+      throw SceneError(scene.file.string(), 0, "output.color_by", cfg_.color_by,
+                       "one of the particle arrays: " + particle_array_names());
+    for (const std::string& v : cfg_.views)
+      if (std::find(camera_presets().begin(), camera_presets().end(), v) == camera_presets().end())
+        throw SceneError(scene.file.string(), 0, "output.views", v,
+                         "each one of \"iso\", \"front\", \"top\"");
+    if (cfg_.views.empty()) cfg_.views = {"iso"};
+  }
+
+  void on_frame(const Snapshot& snap) override {
+    const State& state = *snap.state;
+    const std::vector<ContactRecord> no_contacts;
+    const std::vector<ContactRecord>& contacts = snap.contacts ? *snap.contacts : no_contacts;
+    const bool series = cfg_.frames || cfg_.contacts;
+    if (!started_) start(snap, series);
+
+    // The per-particle analysis: the whole of it at the final frame for the plots, else only
+    // the coordination numbers (for the frame's coordination array).
+    std::optional<analysis::Analysis>& full = final_;
+    std::vector<int> coordination;
+    const bool need_particles = cfg_.frames || cfg_.snapshots;
+    if (snap.final && cfg_.plots) {
+      full = analysis::analyze(state, &contacts, snap.box);
+      coordination = full->coordination;
+    } else if (need_particles) {
+      coordination =
+          analysis::coordination_numbers(state, analysis::AnalysisOptions{}.critical_factor);
+    }
+
+    vtkSmartPointer<vtkPolyData> particles;
+    if (need_particles) particles = particles_polydata(state, coordination, snap.time, snap.box);
+    if (cfg_.frames) {
+      const std::string rel = "frames/" + numbered("particles", snap.frame) + ".vtp";
+      write_vtp(particles, out_ / rel);
+      particles_pvd_.add(snap.time, rel);
+    }
+    if (cfg_.contacts) {
+      const std::string rel = "frames/" + numbered("contacts", snap.frame) + ".vtp";
+      write_vtp(contacts_polydata(state, contacts, snap.time), out_ / rel);
+      contacts_pvd_.add(snap.time, rel);
+    }
+
+    if (cfg_.snapshots) {
+      std::string stem;
+      if (snap.frame == 0)
+        stem = "initial";
+      else if (snap.final)
+        stem = "final";
+      else if (cfg_.render_every > 0 && snap.frame % cfg_.render_every == 0)
+        stem = numbered("frame", snap.frame);
+      if (!stem.empty()) {
+        RenderOptions o;
+        o.color_by = cfg_.color_by;
+        o.width = cfg_.image_width;
+        o.height = cfg_.image_height;
+        for (std::size_t k = 0; k < cfg_.views.size(); ++k) {
+          o.camera = cfg_.views[k];
+          const std::string name = stem + (k == 0 ? "" : "_" + cfg_.views[k]) + ".png";
+          render_particles(particles, snap.box, o, out_ / "renders" / name);
+        }
+      }
+    }
+
+    if (snap.final && full) write_analysis_plots(*full, out_ / "plots");
+  }
+
+  const std::optional<analysis::Analysis>& final_analysis() const { return final_; }
+
+ private:
+  void start(const Snapshot& snap, bool series) {
+    started_ = true;
+    ensure_directory(out_);
+    if (series) {
+      ensure_directory(out_ / "frames");
+      write_vtp(box_polydata(snap.box), out_ / "box.vtp");
+      const double tube = 0.2 * snap.state->mean_radius();
+      if (cfg_.frames)
+        write_file_atomic(
+            out_ / "open_in_paraview.py",
+            paraview_script(run_name_, cfg_.color_by, tube > 0 ? tube : 1e-6, cfg_.contacts));
+    }
+    if (cfg_.snapshots) ensure_directory(out_ / "renders");
+    if (cfg_.plots) ensure_directory(out_ / "plots");
+  }
+
+  OutputConfig cfg_;
+  std::optional<analysis::Analysis> final_;
+  std::string run_name_;
+  std::filesystem::path out_;
+  PvdSeries particles_pvd_, contacts_pvd_;
+  bool started_ = false;
+};
+
+}  // namespace
+
+const analysis::Analysis* final_analysis(const RunObserver& observer) {
+  const auto* o = dynamic_cast<const OutputObserver*>(&observer);
+  return o && o->final_analysis() ? &*o->final_analysis() : nullptr;
+}
+
+std::unique_ptr<RunObserver> make_output_observer(const Scene& scene,
+                                                  const std::filesystem::path& out_dir) {
+  return std::make_unique<OutputObserver>(scene, out_dir);
+}
+
+}  // namespace cohpack::viz

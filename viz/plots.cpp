@@ -1,0 +1,235 @@
+#include "viz/plots.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include <vtkAxis.h>
+#include <vtkBrush.h>
+#include <vtkChartLegend.h>
+#include <vtkChartXY.h>
+#include <vtkContextScene.h>
+#include <vtkContextView.h>
+#include <vtkDoubleArray.h>
+#include <vtkGenericOpenGLRenderWindow.h>
+#include <vtkImageData.h>
+#include <vtkNew.h>
+#include <vtkPen.h>
+#include <vtkPlot.h>
+#include <vtkPlotBar.h>
+#include <vtkRenderer.h>
+#include <vtkStringArray.h>
+#include <vtkTable.h>
+#include <vtkTextProperty.h>
+
+#include "sim/fileio.hpp"
+#include "viz/offscreen.hpp"
+
+namespace cohpack::viz {
+
+namespace {
+
+void style_text(vtkTextProperty* tp, int size, bool bold = false) {
+  tp->SetFontFamilyToArial();
+  tp->SetFontSize(size);
+  tp->SetColor(0.1, 0.1, 0.1);
+  tp->SetBold(bold);
+  tp->ItalicOff();
+  tp->ShadowOff();
+}
+
+}  // namespace
+
+std::pair<double, std::string> scaled_unit(double max_abs, const std::string& unit) {
+  static const std::pair<double, const char*> prefixes[] = {
+      {1e3, "k"}, {1, ""}, {1e-3, "m"}, {1e-6, "µ"}, {1e-9, "n"}, {1e-12, "p"}, {1e-15, "f"}};
+  if (!(max_abs > 0) || !std::isfinite(max_abs)) return {1.0, unit};
+  for (const auto& [f, p] : prefixes)
+    if (max_abs >= f) return {f, p + unit};
+  return {1e-15, "f" + unit};
+}
+
+vtkSmartPointer<vtkImageData> plot_image(const PlotSpec& spec) {
+  OffscreenContext ctx(spec.width, spec.height);
+  const double font_scale =
+      std::clamp(std::min(spec.width / 1000.0, spec.height / 700.0), 0.5, 3.0);
+  vtkNew<vtkContextView> view;
+  view->SetRenderWindow(ctx.window());
+  view->GetRenderer()->SetBackground(1, 1, 1);
+
+  vtkNew<vtkChartXY> chart;
+  view->GetScene()->AddItem(chart);
+  std::string title = spec.title;
+  if (!spec.note.empty()) title += "\n" + spec.note;
+  chart->SetTitle(title);
+  style_text(chart->GetTitleProperties(), int(22 * font_scale), true);
+  chart->SetBarWidthFraction(1.0f);
+
+  double x_min = 0, x_max = 0;
+  bool first = true;
+  bool any_legend = false;
+  static const double colors[][3] = {
+      {0.20, 0.35, 0.65}, {0.85, 0.37, 0.0}, {0.0, 0.55, 0.35}, {0.6, 0.2, 0.6}};
+  for (std::size_t k = 0; k < spec.series.size(); ++k) {
+    const PlotSeries& s = spec.series[k];
+    const std::size_t n = std::min(s.x.size(), s.y.size());
+    vtkNew<vtkTable> table;
+    vtkNew<vtkDoubleArray> xs, ys;
+    xs->SetName("x");
+    ys->SetName(s.label.empty() ? "y" : s.label.c_str());
+    xs->SetNumberOfValues(vtkIdType(n));
+    ys->SetNumberOfValues(vtkIdType(n));
+    for (std::size_t i = 0; i < n; ++i) {
+      xs->SetValue(vtkIdType(i), s.x[i]);
+      ys->SetValue(vtkIdType(i), s.y[i]);
+      const double lo = s.bars ? s.x[i] - 0.5 * s.bar_width : s.x[i];
+      const double hi = s.bars ? s.x[i] + 0.5 * s.bar_width : s.x[i];
+      x_min = first ? lo : std::min(x_min, lo);
+      x_max = first ? hi : std::max(x_max, hi);
+      first = false;
+    }
+    table->AddColumn(xs);
+    table->AddColumn(ys);
+    const double* c = colors[k % 4];
+    vtkPlot* plot = chart->AddPlot(s.bars ? vtkChart::BAR : vtkChart::LINE);
+    plot->SetInputData(table, 0, 1);
+    plot->SetLabel(s.label);
+    if (s.bars) {
+      auto* bar = vtkPlotBar::SafeDownCast(plot);
+      bar->SetWidth(float(s.bar_width));
+      bar->SetColor(c[0], c[1], c[2]);
+      bar->GetPen()->SetColor(255, 255, 255);
+      bar->GetPen()->SetWidth(1.0f);
+    } else {
+      plot->SetColor(c[0], c[1], c[2]);
+      plot->SetWidth(float(2.5 * font_scale));
+    }
+    any_legend = any_legend || !s.label.empty();
+  }
+  chart->SetShowLegend(any_legend && spec.series.size() > 1);
+  if (chart->GetShowLegend())
+    style_text(chart->GetLegend()->GetLabelProperties(), int(16 * font_scale));
+
+  vtkAxis* ax = chart->GetAxis(vtkAxis::BOTTOM);
+  vtkAxis* ay = chart->GetAxis(vtkAxis::LEFT);
+  ax->SetTitle(spec.x_title);
+  ay->SetTitle(spec.y_title);
+  for (vtkAxis* a : {ax, ay}) {
+    style_text(a->GetTitleProperties(), int(20 * font_scale), false);
+    style_text(a->GetLabelProperties(), int(17 * font_scale), false);
+    a->GetGridPen()->SetColor(225, 225, 225);
+  }
+  if (!first) {
+    if (spec.x_from_zero) x_min = std::min(x_min, 0.0);
+    if (!(x_max > x_min)) x_max = x_min + 1;
+    ax->SetBehavior(vtkAxis::FIXED);
+    ax->SetRange(x_min, x_max);
+    if (spec.integer_x_ticks) {
+      vtkNew<vtkDoubleArray> ticks;
+      vtkNew<vtkStringArray> labels;
+      const long step = std::max(1L, long(std::ceil((x_max - x_min) / 20)));
+      for (long t = long(std::ceil(x_min)); double(t) <= x_max; t += step) {
+        ticks->InsertNextValue(double(t));
+        labels->InsertNextValue(std::to_string(t));
+      }
+      ax->SetCustomTickPositions(ticks, labels);
+    }
+  }
+  // y from 0 to a little above the highest value.
+  double y_max = 0;
+  for (const PlotSeries& s : spec.series)
+    for (double y : s.y)
+      if (std::isfinite(y)) y_max = std::max(y_max, y);
+  ay->SetBehavior(vtkAxis::FIXED);
+  ay->SetRange(0, y_max > 0 ? 1.08 * y_max : 1.0);
+
+  vtkSmartPointer<vtkImageData> image = ctx.capture();
+  view->GetScene()->ClearItems();
+  return image;
+}
+
+void write_plot(const PlotSpec& spec, const std::filesystem::path& png) {
+  write_png(plot_image(spec), png);
+}
+
+void write_analysis_plots(const analysis::Analysis& a, const std::filesystem::path& dir, int width,
+                          int height) {
+  ensure_directory(dir);
+  char note[256];
+
+  {  // RDF
+    const analysis::Rdf& r = a.rdf;
+    PlotSeries s;
+    s.label = "g(r)";
+    s.x = r.r_over_d();
+    s.y = r.g;
+    PlotSpec p;
+    p.title = "Radial distribution function";
+    std::snprintf(note, sizeof note, "%zu particles in the bed, mean diameter %.4g µm", r.particles,
+                  r.mean_diameter * 1e6);
+    p.note = note;
+    p.x_title = "r / mean diameter [-]";
+    p.y_title = "g(r) [-]";
+    p.series.push_back(std::move(s));
+    p.width = width;
+    p.height = height;
+    analysis::write_rdf_csv(dir / "rdf.csv", r);
+    write_plot(p, dir / "rdf.png");
+  }
+
+  {  // per-particle net contact force
+    const analysis::Histogram& h = a.net_force_histogram;
+    const double f_max = h.edges.empty() ? 0.0 : h.edges.back();
+    const auto [scale, unit] = scaled_unit(f_max, "N");
+    PlotSeries s;
+    s.label = "particles";
+    s.bars = true;
+    const std::vector<double> centres = h.centres();
+    for (std::size_t k = 0; k < h.bins(); ++k) {
+      s.x.push_back(centres[k] / scale);
+      s.y.push_back(double(h.counts[k]));
+    }
+    s.bar_width = h.bins() > 0 ? (h.edges[1] - h.edges[0]) / scale : 1.0;
+    PlotSpec p;
+    p.title = "Force distribution";
+    std::snprintf(note, sizeof note, "%zu particles, mean |F| = %.4g %s", a.particles,
+                  a.net_force_mean / scale, unit.c_str());
+    p.note = a.net_force_known ? note : "net contact forces unknown";
+    p.x_title = "net contact force |F| [" + unit + "]";
+    p.y_title = "number of particles";
+    p.series.push_back(std::move(s));
+    p.width = width;
+    p.height = height;
+    analysis::write_histogram_csv(dir / "force_distribution.csv", h, "net_contact_force_N");
+    write_plot(p, dir / "force_distribution.png");
+  }
+
+  {  // coordination numbers
+    const analysis::Histogram& h = a.coordination_histogram;
+    PlotSeries s;
+    s.label = "particles";
+    s.bars = true;
+    s.bar_width = 1.0;
+    const std::vector<double> centres = h.centres();
+    for (std::size_t k = 0; k < h.bins(); ++k) {
+      s.x.push_back(centres[k]);
+      s.y.push_back(double(h.counts[k]));
+    }
+    PlotSpec p;
+    p.title = "Coordination number";
+    std::snprintf(note, sizeof note, "mean %.3f, contact if |x_i - x_j| < %.3g (R_i + R_j)",
+                  a.coordination_mean, a.options.critical_factor);
+    p.note = note;
+    p.x_title = "coordination number [-]";
+    p.y_title = "number of particles";
+    p.series.push_back(std::move(s));
+    p.width = width;
+    p.height = height;
+    p.x_from_zero = false;
+    p.integer_x_ticks = true;
+    analysis::write_histogram_csv(dir / "coordination.csv", h, "coordination");
+    write_plot(p, dir / "coordination.png");
+  }
+}
+
+}  // namespace cohpack::viz

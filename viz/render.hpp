@@ -1,0 +1,42 @@
+#pragma once
+// Headless pictures of a particle frame: spheres at true radius coloured by a point array, a
+// scalar bar with the array's name and unit, the box outline, fixed camera presets. PNG output.
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <vtkSmartPointer.h>
+
+#include "sim/neighbour_list.hpp"
+#include "viz/viz.hpp"
+
+class vtkImageData;
+class vtkPolyData;
+
+namespace cohpack::viz {
+
+// The camera presets: "iso", "front" (looking along +y), "top" (looking down -z).
+const std::vector<std::string>& camera_presets();
+
+struct RenderOptions {
+  std::string color_by = "force_magnitude";  // a point array of the frame
+  std::string camera = "iso";
+  int width = 1200, height = 900;  // [px]
+  std::string caption;             // text at the top left; empty: "t = ... s   N = ..."
+};
+
+// The viridis colour of a value in [0, 1] (the colour map of the renders), RGB in [0, 1].
+void colormap_rgb(double s, double rgb[3]);
+
+// Render a particle frame (as written by particles_polydata) inside `box`. Colours span the
+// array's range in this frame (vectors by magnitude). Throws InputError when the frame has no
+// such point array or the camera is unknown, OutputError when OSMesa fails.
+vtkSmartPointer<vtkImageData> render_particles_image(vtkPolyData* particles, const Box& box,
+                                                     const RenderOptions& options);
+// The same, written as a PNG atomically. Throws OutputError naming the file.
+void render_particles(vtkPolyData* particles, const Box& box, const RenderOptions& options,
+                      const std::filesystem::path& png);
+
+// render_frame_command (the `cohpack render` command) is declared in viz/viz.hpp.
+
+}  // namespace cohpack::viz

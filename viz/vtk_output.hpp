@@ -1,0 +1,82 @@
+#pragma once
+// VTK datasets of a run: particle frames, the contact (force) network, the box, and .pvd series.
+#include <filesystem>
+#include <span>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <vtkSmartPointer.h>
+
+#include "sim/neighbour_list.hpp"
+#include "sim/state.hpp"
+#include "sim/system.hpp"
+
+class vtkPolyData;
+
+namespace cohpack::viz {
+
+// A point array of a particle frame and its unit ("" for a pure number).
+struct ArrayInfo {
+  const char* name;
+  const char* unit;
+  int components;
+};
+// The point arrays of particles_polydata, in file order.
+const std::vector<ArrayInfo>& particle_arrays();
+// The unit of a particle array, or "" when it has none (or is unknown).
+std::string array_unit(const std::string& name);
+// The names of particle_arrays() joined with ", " (for error messages).
+std::string particle_array_names();
+
+// size_class of each particle: when the radii take at most 8 distinct values (mono, or e.g. a
+// bidisperse initial_state), the rank of the particle's radius among them (0 = smallest);
+// otherwise (a continuous distribution) one of 5 equal-width radius bins over [R_min, R_max].
+std::vector<int> size_classes(const std::vector<double>& radii);
+
+// One VERTEX cell per particle at its centre with the point arrays of particle_arrays(), from
+// the state and the per-particle coordination numbers (from sim/analysis). Field data: TimeValue
+// (simulated time [s]) and box (lx, ly, lz [m]), read back by the render command.
+vtkSmartPointer<vtkPolyData> particles_polydata(const State& state,
+                                                std::span<const int> coordination, double time,
+                                                const Box& box);
+
+// The force network: one line cell per touching contact (overlap d > 0), from the centre of i to
+// the centre of j, or for a wall contact to its point on the wall. Cell arrays: normal_force
+// (normal-law force, elastic + damping [N]), tangential_force (vector [N]), overlap [m],
+// cohesive_force (SJKR + vdW attraction [N]), wall (1 for a wall contact), id_i and id_j
+// (particle ids; id_j = -1 - wall index for a wall).
+vtkSmartPointer<vtkPolyData> contacts_polydata(const State& state,
+                                               const std::vector<ContactRecord>& contacts,
+                                               double time);
+
+// The six walls of the box as quads (8 points, 6 polygons), cell array wall (0..5).
+vtkSmartPointer<vtkPolyData> box_polydata(const Box& box);
+
+// Write a .vtp (XML, binary appended, zlib-compressed) atomically. Throws OutputError.
+void write_vtp(vtkPolyData* data, const std::filesystem::path& file);
+// Read a .vtp. Throws InputError naming the file when it is missing or unreadable.
+vtkSmartPointer<vtkPolyData> read_vtp(const std::filesystem::path& file);
+
+// A ParaView collection (.pvd) that lists every frame of a series with its simulated time,
+// rewritten atomically (temporary + rename) each time a frame is added, so a run stopped at any
+// moment leaves a valid file.
+class PvdSeries {
+ public:
+  explicit PvdSeries(std::filesystem::path file) : file_(std::move(file)) {}
+  // Append a frame (path relative to the .pvd's folder) and rewrite the file. Throws OutputError.
+  void add(double time, const std::string& relative_file);
+  const std::filesystem::path& file() const { return file_; }
+  const std::vector<std::pair<double, std::string>>& entries() const { return entries_; }
+  // The XML text of a collection.
+  static std::string xml(const std::vector<std::pair<double, std::string>>& entries);
+
+ private:
+  std::filesystem::path file_;
+  std::vector<std::pair<double, std::string>> entries_;
+};
+
+// Shortest text that reads back as the same double ("0.001", not "0.0010000000000000000208").
+std::string format_double(double v);
+
+}  // namespace cohpack::viz
