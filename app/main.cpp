@@ -7,6 +7,7 @@
 #include <iostream>
 #include <sstream>
 
+#include <toml++/toml.h>
 #include <CLI/CLI.hpp>
 
 #include "sim/analysis.hpp"
@@ -43,6 +44,7 @@ class ConsoleObserver : public RunObserver {
     std::cout << line << std::endl;
     if (log_) *log_ << line << std::endl;
   }
+  void on_warning(const std::string& w) override { say("warning: " + w); }
   void on_progress(const Progress& p) override {
     char buf[320];
     std::snprintf(buf, sizeof buf,
@@ -58,11 +60,27 @@ class ConsoleObserver : public RunObserver {
   std::ostream* log_;
 };
 
+// An output folder holding another run's results is left alone unless --force: a re-run of the
+// same run (same run.name) overwrites its own outputs.
+void refuse_foreign_results(const std::filesystem::path& out, const std::string& name, bool force) {
+  const std::filesystem::path previous = out / "scene.toml";
+  if (force || !std::filesystem::exists(previous)) return;
+  std::string other;
+  try {
+    other = toml::parse_file(previous.string())["run"]["name"].value_or(std::string());
+  } catch (const toml::parse_error&) {
+    other = "(unreadable scene.toml)";
+  }
+  if (other != name)
+    throw OutputError(out.string() + " holds the results of run '" + other + "', not of '" + name +
+                      "': choose another --out, or --force to write there");
+}
+
 Scene load(const std::string& file, const std::vector<std::string>& sets) {
   return load_scene(file, sets);
 }
 
-int cmd_check(const std::string& file, const std::vector<std::string>& sets) {
+int cmd_check(const std::string& file, const std::vector<std::string>& sets, bool allow_large_dt) {
   const Scene scene = load(file, sets);
   const InitialBed bed = make_initial_bed(scene);
   const CheckReport rep = check_scene(scene, bed.box.lz, bed.radii.mean, bed.radii.min,
@@ -80,16 +98,28 @@ int cmd_check(const std::string& file, const std::vector<std::string>& sets) {
     std::cout << buf << "\n";
   }
   for (const std::string& w : rep.warnings) std::cout << "warning: " << w << "\n";
+  const TimeStepCheck dt = time_step_check(scene, bed.radii.min);
+  if (dt.verdict == TimeStepVerdict::Refuse && !allow_large_dt) {
+    std::cerr << "error: " << dt.message << "\n";
+    return kNumerical;
+  }
   return kOk;
 }
 
 int cmd_run(const std::string& file, const std::vector<std::string>& sets,
-            const std::string& out_arg, int threads) {
+            const std::string& out_arg, int threads, bool allow_large_dt, bool force) {
   Scene scene = load(file, sets);
   if (threads > 0) scene.run.threads = threads;
   // Everything that can fail on input happens before anything is written.
   const InitialBed bed = make_initial_bed(scene);
+  const TimeStepCheck dt = time_step_check(scene, bed.radii.min);
+  if (dt.verdict == TimeStepVerdict::Refuse && !allow_large_dt) {
+    std::cerr << "error: " << dt.message << "\n";
+    return kNumerical;
+  }
+  if (dt.verdict != TimeStepVerdict::Ok) std::cerr << "warning: " << dt.message << "\n";
   const std::filesystem::path out = output_dir(scene, out_arg);
+  refuse_foreign_results(out, scene.run.name, force);
   const std::unique_ptr<RunObserver> outputs = viz::make_output_observer(scene, out);
   ensure_directory(out);
   write_file_atomic(out / "scene.toml", scene.resolved_toml);
@@ -250,11 +280,15 @@ int main(int argc, char** argv) {
       ->type_name("KEY=VALUE");
   run->add_option("--threads", threads, "solver threads (overrides [run] threads)")
       ->check(CLI::Range(1, 1024));
+  bool allow_large_dt = false, force = false;
+  run->add_flag("--allow-large-dt", allow_large_dt, "run even when dt > 50% of the Rayleigh time");
+  run->add_flag("--force", force, "write into a folder that holds another run's results");
 
   CLI::App* check = app.add_subcommand("check", "validate a scene and print derived quantities");
   check->add_option("scene", scene_file, "scene file (TOML)")->required();
   check->add_option("--set", sets, "override a scene value: section.key=TOML value")
       ->type_name("KEY=VALUE");
+  check->add_flag("--allow-large-dt", allow_large_dt, "exit 0 even when dt > 50% of t_R");
 
   std::string frame_file, color_by = "force_magnitude", camera = "iso", size = "1200x900", png_out;
   CLI::App* render = app.add_subcommand("render", "render a saved .vtp frame to a PNG (headless)");
@@ -285,8 +319,8 @@ int main(int argc, char** argv) {
   }
 
   try {
-    if (*run) return cmd_run(scene_file, sets, out_dir, threads);
-    if (*check) return cmd_check(scene_file, sets);
+    if (*run) return cmd_run(scene_file, sets, out_dir, threads, allow_large_dt, force);
+    if (*check) return cmd_check(scene_file, sets, allow_large_dt);
     if (*analyze) return cmd_analyze(state_file, as_json, box_arg, density, out_dir);
     if (*render) {
       const auto [w, h] = viz::parse_image_size(size);

@@ -3,9 +3,11 @@
 // For each model family and thread count it prints particle-steps/s, neighbours and contacts per
 // particle, where the time goes, and the solver's memory per particle.
 //   bench_step [--scene bench/dense-R075.toml] [--steps N] [--threads T] [--model NAME]
+//              [--hooke-state F.csv | --same-state]
 #include <chrono>
 #include <cstdio>
 #include <cstring>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -44,14 +46,28 @@ int main(int argc, char** argv) {
   long steps = 2000;
   std::vector<int> thread_counts;
   std::string only;
+  std::optional<std::string> hooke_state =
+      std::string(COHPACK_SOURCE_DIR) + "/bench/data/dense-R075-hooke.csv";
   for (int a = 1; a < argc; ++a) {
-    const auto arg = [&](const char* name) { return std::strcmp(argv[a], name) == 0 && a + 1 < argc; };
-    if (arg("--scene")) scene_file = argv[++a];
-    else if (arg("--steps")) steps = std::stol(argv[++a]);
-    else if (arg("--threads")) thread_counts.push_back(std::stoi(argv[++a]));
-    else if (arg("--model")) only = argv[++a];
+    const auto arg = [&](const char* name) {
+      return std::strcmp(argv[a], name) == 0 && a + 1 < argc;
+    };
+    if (arg("--scene"))
+      scene_file = argv[++a];
+    else if (arg("--steps"))
+      steps = std::stol(argv[++a]);
+    else if (arg("--threads"))
+      thread_counts.push_back(std::stoi(argv[++a]));
+    else if (arg("--model"))
+      only = argv[++a];
+    else if (arg("--hooke-state"))
+      hooke_state = argv[++a];
+    else if (std::strcmp(argv[a], "--same-state") == 0)
+      hooke_state.reset();
     else {
-      std::fprintf(stderr, "usage: bench_step [--scene F] [--steps N] [--threads T] [--model M]\n");
+      std::fprintf(stderr,
+                   "usage: bench_step [--scene F] [--steps N] [--threads T] [--model M] "
+                   "[--hooke-state F.csv | --same-state]\n");
       return 2;
     }
   }
@@ -65,7 +81,12 @@ int main(int argc, char** argv) {
     if (!only.empty() && only != fam.name) continue;
     for (int threads : thread_counts) {
       try {
-        Scene scene = load_scene(scene_file, fam.sets);
+        // A bed settled under Hertz is far too deep in overlap for Hooke's stiffer spring, so the
+        // Hooke families start from a bed settled under Hooke (bench/README.md).
+        std::vector<std::string> sets = fam.sets;
+        if (std::string(fam.name).rfind("hooke", 0) == 0 && hooke_state)
+          sets.push_back("particles.initial_state=\"" + *hooke_state + "\"");
+        Scene scene = load_scene(scene_file, sets);
         scene.run.threads = threads;
         const InitialBed bed = make_initial_bed(scene);
         System sys(solver_params(scene, bed.box), bed.state);

@@ -1,6 +1,7 @@
 #include "sim/check.hpp"
 
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 
 #include "sim/contact_model.hpp"
@@ -15,6 +16,25 @@ double rayleigh_time(double R, const Material& m) {
 
 double hertz_contact_time(double R_star, double m_star, double Y_star, double v) {
   return 2.87 * std::pow(m_star * m_star / (R_star * Y_star * Y_star * v), 0.2);
+}
+
+TimeStepCheck time_step_check(const Scene& scene, double min_R) {
+  TimeStepCheck c;
+  const double t_R = rayleigh_time(min_R, scene.material);
+  c.ratio = scene.run.dt / t_R;
+  char what[256];
+  std::snprintf(what, sizeof what,
+                "run.dt = %g s is %.0f%% of the Rayleigh time of the smallest particle (%.3g s)",
+                scene.run.dt, 100.0 * c.ratio, t_R);
+  if (c.ratio > 0.5) {
+    c.verdict = TimeStepVerdict::Refuse;
+    c.message = std::string(what) +
+                ": above 50% the run would not be trustworthy (--allow-large-dt runs it)";
+  } else if (c.ratio > 0.3) {
+    c.verdict = TimeStepVerdict::Warn;
+    c.message = std::string(what) + ": above the usual 20-30%";
+  }
+  return c;
 }
 
 namespace {
@@ -42,11 +62,11 @@ CheckReport check_scene(const Scene& s, double lz, double mean_R, double min_R, 
   pp.v_ch = s.contact.characteristic_velocity;
   pp.R_star = effective_radius(R, R);
   pp.m_star = effective_mass(m, m);
-  set_hooke_constants(pp);
+  set_pair_constants(pp);
   PairParams wall = pp;
   wall.R_star = R;
   wall.m_star = m;
-  set_hooke_constants(wall);
+  set_pair_constants(wall);
 
   rows.push_back({"Y* (effective Young's modulus)", pp.Y_star, "Pa", ""});
   rows.push_back({"G* (effective shear modulus)", pp.G_star, "Pa", ""});
@@ -77,7 +97,8 @@ CheckReport check_scene(const Scene& s, double lz, double mean_R, double min_R, 
   const double t_R = rayleigh_time(min_R, mat);
   rows.push_back({"Rayleigh time t_R (smallest particle)", t_R, "s", ""});
   rows.push_back({"dt / t_R", s.run.dt / t_R, "-", "keep below ~0.2-0.3"});
-  if (s.run.dt / t_R > 0.3) rep.warnings.push_back("dt is above 30% of the Rayleigh time");
+  if (const TimeStepCheck c = time_step_check(s, min_R); c.verdict != TimeStepVerdict::Ok)
+    rep.warnings.push_back(c.message);
 
   // Largest impact speed: free fall through the box height.
   const double v_fall = std::sqrt(2.0 * g * lz);

@@ -26,6 +26,16 @@ double rayleigh_time(double R, const Material& m);
 // t_c = 2.87 (m*^2 / (R* Y*^2 v))^(1/5) [s].
 double hertz_contact_time(double R_star, double m_star, double Y_star, double v);
 
+// dt against the Rayleigh time of the smallest particle: above 30% a warning, above 50% the run
+// is refused (exit 3) unless the user insists.
+enum class TimeStepVerdict { Ok, Warn, Refuse };
+struct TimeStepCheck {
+  double ratio = 0;  // dt / t_R
+  TimeStepVerdict verdict = TimeStepVerdict::Ok;
+  std::string message;
+};
+TimeStepCheck time_step_check(const Scene& scene, double min_R);
+
 // lz: the box height in use (given, or from initial_porosity and the drawn radii).
 CheckReport check_scene(const Scene& scene, double lz, double mean_R, double min_R, double max_R,
                         std::size_t count);

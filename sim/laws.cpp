@@ -15,9 +15,12 @@ double hooke_damping(double m_star, double k_n, double beta) {
   return std::sqrt(4.0 * m_star * k_n * beta * beta);
 }
 
-void set_hooke_constants(PairParams& p) {
+void set_pair_constants(PairParams& p) {
   p.k_hooke = hooke_stiffness(p.R_star, p.m_star, p.Y_star, p.v_ch);
   p.g_hooke = hooke_damping(p.m_star, p.k_hooke, p.beta);
+  const double damp = -2.0 * std::sqrt(5.0 / 6.0) * p.beta;
+  p.c_gn = damp * std::sqrt(2.0 * p.Y_star * p.m_star);
+  p.c_gt = damp * std::sqrt(8.0 * p.G_star * p.m_star);
 }
 
 }  // namespace cohpack

@@ -29,8 +29,11 @@ struct PairParams {
   double v_ch = 1;    // Hooke characteristic velocity [m/s]
   double k_coh = 0;   // SJKR cohesion energy density k [J/m^3]
   VdwParams vdw;
-  double k_hooke = 0;  // Hooke k_n of this pair [N/m]: set by set_hooke_constants
-  double g_hooke = 0;  // Hooke g_n of this pair [kg/s]: set by set_hooke_constants
+  // Derived once per pair by set_pair_constants (they depend on R*, m* only):
+  double k_hooke = 0;  // Hooke k_n [N/m]
+  double g_hooke = 0;  // Hooke g_n [kg/s]
+  double c_gn = 0;     // Hertz g_n / (R* d)^(1/4) = -2 sqrt(5/6) beta sqrt(2 Y* m*)
+  double c_gt = 0;     // Hertz g_t / (R* d)^(1/4) = -2 sqrt(5/6) beta sqrt(8 G* m*)
 };
 
 // Result of a normal law: the force and the tangential coefficients it implies.
@@ -54,19 +57,19 @@ struct NormalForce {
 // [Pa], R* [m], m* [kg] and beta = ln e / sqrt(ln^2 e + pi^2). Coefficients are recomputed every
 // step from the current overlap; F_n is not clipped at zero (damping may make it attractive).
 // ---------------------------------------------------------------------------------------------
+// (Implementation: sqrt(S m*) = sqrt(2 Y* m*) (R* d)^(1/4), the constant part from
+// set_pair_constants, so a contact costs two square roots.)
 struct HertzNormal {
   static NormalForce evaluate(double d, double v_n, const PairParams& p) {
-    const double sqrt_Rd = std::sqrt(p.R_star * d);
-    const double S_n = 2.0 * p.Y_star * sqrt_Rd;
-    const double S_t = 8.0 * p.G_star * sqrt_Rd;
+    const double sqrt_Rd = std::sqrt(p.R_star * d);  // sqrt(R* d) [m]
+    const double root4_Rd = std::sqrt(sqrt_Rd);      // (R* d)^(1/4) [m^(1/2)]
     const double k_n = 4.0 / 3.0 * p.Y_star * sqrt_Rd;
-    const double damp = -2.0 * std::sqrt(5.0 / 6.0) * p.beta;
-    const double g_n = damp * std::sqrt(S_n * p.m_star);
+    const double g_n = p.c_gn * root4_Rd;
     NormalForce out;
     out.F_el = k_n * d;
     out.F_n = out.F_el - g_n * v_n;
-    out.k_t = S_t;
-    out.g_t = damp * std::sqrt(S_t * p.m_star);
+    out.k_t = 8.0 * p.G_star * sqrt_Rd;  // S_t
+    out.g_t = p.c_gt * root4_Rd;
     return out;
   }
   // Elastic energy stored at overlap d: integral of 4/3 Y* sqrt(R*) d^1.5 = 2/5 k_n d^2 [J].
@@ -79,11 +82,12 @@ struct HertzNormal {
 double hooke_stiffness(double R_star, double m_star, double Y_star, double v_ch);
 // Hooke damping g_n = sqrt(4 m* k_n ln^2 e / (ln^2 e + pi^2)) = 2 |beta| sqrt(m* k_n) [kg/s].
 double hooke_damping(double m_star, double k_n, double beta);
-// Hooke's k_n and g_n depend only on the pair, so they are computed once per pair, not per step.
-void set_hooke_constants(PairParams& p);
+// Fill the constants derived from R*, m* (Hooke k_n, g_n; Hertz damping prefactors), computed
+// once per pair rather than every step.
+void set_pair_constants(PairParams& p);
 
 // "Gran-Hooke-History": F_n = k_n d - g_n v_n, k_t = k_n, g_t = g_n (k_n, g_n from
-// set_hooke_constants).
+// set_pair_constants).
 struct HookeNormal {
   static NormalForce evaluate(double d, double v_n, const PairParams& p) {
     NormalForce out;
@@ -137,7 +141,9 @@ inline double sjkr_area_sphere_plane(double R, double h) {
   return 3.14159265358979323846 * (R * R - h * h);
 }
 // SJKR cohesive force magnitude k A (Eq. 7), attractive [N].
-inline double sjkr_force(double k, double A) { return k * A; }
+inline double sjkr_force(double k, double A) {
+  return k * A;
+}
 
 // van der Waals attraction between two spheres at surface gap h (Eq. 9), h clamped below at
 // h_min, zero beyond the cut-off gap. Magnitude [N] (attractive).
@@ -159,8 +165,7 @@ inline double vdw_sphere_plane(double h, double R, const VdwParams& p) {
 
 // CDT rolling resistance (Eq. 12): T = mu_r F_el R* w_rel/|w_rel| with its component along n
 // removed. Returned T is subtracted from i's torque and added to j's [N m].
-inline Vec3 cdt_torque(const Vec3& w_rel, const Vec3& n, double F_el, double R_star,
-                       double mu_r) {
+inline Vec3 cdt_torque(const Vec3& w_rel, const Vec3& n, double F_el, double R_star, double mu_r) {
   const double w = w_rel.norm();
   if (w == 0.0) return Vec3::Zero();
   Vec3 T = (mu_r * F_el * R_star / w) * w_rel;

@@ -7,6 +7,7 @@
 #include <toml++/toml.h>
 
 #include "sim/analysis.hpp"
+#include "sim/check.hpp"
 #include "sim/fileio.hpp"
 #include "sim/state_io.hpp"
 
@@ -118,6 +119,88 @@ Sample sample(const System& sys, double v_mean) {
 }
 }  // namespace
 
+namespace {
+std::string where(const System& sys) {
+  return "at step " + std::to_string(sys.steps()) + " (t = " + fmt(sys.time()) + " s)";
+}
+
+// NaN/Inf anywhere, or a centre outside the box: the run has gone wrong.
+std::string state_failure(const System& sys) {
+  const State& s = sys.state();
+  const Box& box = sys.params().box;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    const bool finite = s.x[i].allFinite() && s.v[i].allFinite() && s.w[i].allFinite() &&
+                        s.f[i].allFinite() && s.t[i].allFinite();
+    if (!finite)
+      return "particle id " + std::to_string(s.id[i]) + " has a non-finite state (NaN/Inf) " +
+             where(sys) +
+             ": the time step is probably too large for the stiffness (see cohpack "
+             "check: dt / t_R)";
+    const Vec3& x = s.x[i];
+    if (x.x() < 0 || x.y() < 0 || x.z() < 0 || x.x() > box.lx || x.y() > box.ly || x.z() > box.lz)
+      return "particle id " + std::to_string(s.id[i]) + " left the box at (" + fmt(x.x()) + ", " +
+             fmt(x.y()) + ", " + fmt(x.z()) + ") " + where(sys) +
+             ": it passed through a wall, so the time step is too large for the impact speed";
+  }
+  return {};
+}
+
+// The largest overlap exceeded max_overlap x R: name the pair (from a non-advancing re-evaluation).
+std::string overlap_failure(const System& sys, double limit) {
+  System copy = sys;
+  copy.set_record_contacts(true);
+  copy.compute_forces();
+  const State& s = sys.state();
+  const ContactRecord* worst = nullptr;
+  double worst_ratio = 0;
+  for (const ContactRecord& c : copy.contacts()) {
+    const double R = c.j >= 0 ? std::min(s.R[c.i], s.R[std::size_t(c.j)]) : s.R[c.i];
+    if (c.d / R > worst_ratio) {
+      worst_ratio = c.d / R;
+      worst = &c;
+    }
+  }
+  std::string who = "a contact";
+  if (worst)
+    who = "particle id " + std::to_string(s.id[worst->i]) + " and " +
+          (worst->j >= 0 ? "particle id " + std::to_string(s.id[std::size_t(worst->j)])
+                         : "wall " + std::to_string(-1 - worst->j));
+  return who + " overlap by " + fmt(sys.max_overlap_ratio()) +
+         " R (limit run.max_overlap = " + fmt(limit) + ") " + where(sys) +
+         ": the time step is too large for the impact, or the material too soft for its load";
+}
+
+// Warn once when the fastest particle's Hertz contact spans < 10 steps, or the skin is crossed in
+// < 10 steps (a neighbour-list rebuild nearly every step).
+void speed_warnings(const System& sys, RunObserver& observer, bool& warned_contact_time,
+                    bool& warned_skin) {
+  const State& s = sys.state();
+  double v_max = 0;
+  for (const Vec3& v : s.v) v_max = std::max(v_max, v.norm());
+  if (v_max <= 0) return;
+  const SolverParams& p = sys.params();
+  const double dt = p.dt;
+  if (!warned_contact_time) {
+    const double R = s.min_radius();
+    const double m = sphere_mass(p.material.density, R);
+    const double t_c = hertz_contact_time(
+        0.5 * R, 0.5 * m, effective_youngs_modulus(p.material, p.material), 2.0 * v_max);
+    if (t_c < 10.0 * dt) {
+      observer.on_warning("the fastest particle (" + fmt(v_max) + " m/s) " + where(sys) +
+                          " makes Hertz contacts of " + fmt(t_c) + " s, only " + fmt(t_c / dt) +
+                          " steps: results may be inaccurate");
+      warned_contact_time = true;
+    }
+  }
+  if (!warned_skin && v_max * dt * 10.0 > 0.5 * p.skin) {
+    observer.on_warning("the fastest particle (" + fmt(v_max) + " m/s) " + where(sys) +
+                        " crosses half the skin (" + fmt(p.skin) +
+                        " m) in under 10 steps: raise run.skin");
+    warned_skin = true;
+  }
+}
+}  // namespace
+
 TimeSeriesWriter::TimeSeriesWriter(const std::filesystem::path& file) : file_(file) {
   out_ = std::make_unique<std::ofstream>(file, std::ios::trunc);
   if (!*out_) throw OutputError("cannot write " + file.string());
@@ -173,6 +256,7 @@ RunResult run_simulation(const Scene& scene, System& sys, RunObserver& observer,
 
   RunResult res;
   bool armed = false;  // the settle test starts once the bed has moved
+  bool warned_contact_time = false, warned_skin = false;
   auto last_report = t0;
   std::int64_t last_report_step = sys.steps();
   while (true) {
@@ -191,16 +275,23 @@ RunResult run_simulation(const Scene& scene, System& sys, RunObserver& observer,
     sys.set_record_contacts(frame_step || next == last_step);
     sys.step();
     if (frame_step) emit(false);
+    if (sys.max_overlap_ratio() > scene.run.max_overlap) {
+      // A particle that went through a wall in one step is the more telling report.
+      res.stop = StopReason::Failed;
+      res.message = state_failure(sys);
+      if (res.message.empty()) res.message = overlap_failure(sys, scene.run.max_overlap);
+      break;
+    }
 
     if (sys.steps() % settle_every == 0) {
-      const double v_mean = sys.mean_speed();
-      observer.on_sample(sample(sys, v_mean));
-      if (!std::isfinite(v_mean)) {
+      if (const std::string bad = state_failure(sys); !bad.empty()) {
         res.stop = StopReason::Failed;
-        res.message = "the state is no longer finite (NaN/Inf) at step " +
-                      std::to_string(sys.steps()) + ": the time step is probably too large";
+        res.message = bad;
         break;
       }
+      const double v_mean = sys.mean_speed();
+      observer.on_sample(sample(sys, v_mean));
+      speed_warnings(sys, observer, warned_contact_time, warned_skin);
       if (scene.run.settle_speed > 0) {
         if (v_mean > scene.run.settle_speed)
           armed = true;

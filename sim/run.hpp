@@ -73,6 +73,7 @@ class RunObserver {
   virtual void on_frame(const Snapshot&) {}
   virtual void on_progress(const Progress&) {}
   virtual void on_sample(const Sample&) {}
+  virtual void on_warning(const std::string&) {}
 };
 
 // Forwards every event to each observer in turn.
@@ -87,6 +88,9 @@ class ObserverList : public RunObserver {
   }
   void on_sample(const Sample& s) override {
     for (RunObserver* o : list_) o->on_sample(s);
+  }
+  void on_warning(const std::string& w) override {
+    for (RunObserver* o : list_) o->on_warning(w);
   }
 
  private:

@@ -107,7 +107,8 @@ struct SectionSchema {
 const std::vector<SectionSchema>& schema() {
   static const std::vector<SectionSchema> s = {
       {"run",
-       {"name", "dt", "t_end", "settle_speed", "settle_check_every", "seed", "threads", "skin"}},
+       {"name", "dt", "t_end", "settle_speed", "settle_check_every", "seed", "threads", "skin",
+        "max_overlap"}},
       {"box", {"lx", "ly", "lz", "initial_porosity"}},
       {"particles",
        {"count", "distribution", "radius", "width", "sigma", "truncate", "initial_state"}},
@@ -470,7 +471,8 @@ toml::table resolved_table(const Scene& sc) {
                   {"settle_speed", sc.run.settle_speed},
                   {"settle_check_every", sc.run.settle_check_every},
                   {"seed", static_cast<std::int64_t>(sc.run.seed)},
-                  {"threads", sc.run.threads}};
+                  {"threads", sc.run.threads},
+                  {"max_overlap", sc.run.max_overlap}};
   if (sc.run.skin) run.insert_or_assign("skin", *sc.run.skin);
   t.insert_or_assign("run", std::move(run));
 
@@ -615,6 +617,9 @@ Scene parse_scene(const std::string& text, const std::filesystem::path& file,
     sc.run.seed = static_cast<std::uint64_t>(s.integer("seed", 0).value_or(1));
     sc.run.threads = static_cast<int>(s.integer("threads", 1, INT_MAX).value_or(1));
     sc.run.skin = s.number("skin", kPositive);
+    sc.run.max_overlap =
+        s.number("max_overlap", {"a number in (0, 1]", [](double x) { return x > 0 && x <= 1; }})
+            .value_or(0.05);
   }
 
   const Section particles(ctx, root, "particles");

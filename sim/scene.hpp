@@ -40,6 +40,7 @@ struct RunConfig {
   std::uint64_t seed = 1;                  // insertion RNG seed
   int threads = 1;                         // OpenMP threads for the solver
   std::optional<double> skin;              // Verlet skin [m]; default 0.5 x mean radius
+  double max_overlap = 0.05;  // blow-up guard: stop when an overlap exceeds max_overlap x R
 };
 
 struct BoxConfig {

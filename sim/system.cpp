@@ -51,7 +51,7 @@ PairParams System::pair_params(std::size_t i, std::size_t j) const {
   PairParams p = base_;
   p.R_star = effective_radius(state_.R[i], state_.R[j]);
   p.m_star = effective_mass(state_.m[i], state_.m[j]);
-  set_hooke_constants(p);
+  set_pair_constants(p);
   return p;
 }
 
@@ -59,7 +59,7 @@ PairParams System::wall_params(std::size_t i) const {
   PairParams p = base_;
   p.R_star = state_.R[i];
   p.m_star = state_.m[i];
-  set_hooke_constants(p);
+  set_pair_constants(p);
   return p;
 }
 
@@ -92,10 +92,10 @@ void System::pair_forces(std::size_t i_begin, std::size_t i_end, Vec3* f, Vec3* 
         continue;
       }
       const double r = std::sqrt(r2);
-      const SphereSphere g{delta / r, r, s.R[i], s.R[j]};
+      const SphereSphere g{delta * (1.0 / r), r, s.R[i], s.R[j]};
       const Kinematics kin{s.v[i] - s.v[j], s.w[i], s.w[j]};
-      const ContactResult c = Model::evaluate(g, kin, params_with(pair_const_[k]), nlist_.xi[k],
-                                              dt, nlist_.spring_energy[k]);
+      const ContactResult c = Model::evaluate(g, kin, params_with(pair_const_[k]), nlist_.xi[k], dt,
+                                              nlist_.spring_energy[k]);
       nlist_.xi[k] = c.xi;
       nlist_.spring_energy[k] = c.E_t;
       f[i] += c.F_i;

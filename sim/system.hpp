@@ -122,7 +122,7 @@ class System {
   };
   // The per-pair part of PairParams, computed when the list is rebuilt (radii never change).
   struct PairConst {
-    double R_star, m_star, k_hooke, g_hooke;
+    double R_star, m_star, k_hooke, g_hooke, c_gn, c_gt;
   };
   PairParams params_with(const PairConst& c) const {
     PairParams p = base_;
@@ -130,10 +130,12 @@ class System {
     p.m_star = c.m_star;
     p.k_hooke = c.k_hooke;
     p.g_hooke = c.g_hooke;
+    p.c_gn = c.c_gn;
+    p.c_gt = c.c_gt;
     return p;
   }
   static PairConst constants_of(const PairParams& p) {
-    return {p.R_star, p.m_star, p.k_hooke, p.g_hooke};
+    return {p.R_star, p.m_star, p.k_hooke, p.g_hooke, p.c_gn, p.c_gt};
   }
   void cache_pair_constants();
   struct NearWall {
@@ -161,7 +163,8 @@ class System {
   std::vector<double> wall_energy_;  // tangential spring energy per particle per wall [J]
   std::vector<NearWall> near_wall_;
   std::vector<PairConst> pair_const_;  // aligned with the neighbour-list entries
-  std::vector<PairConst> wall_const_;  // per particle  // sorted by particle; rebuilt with the neighbour list
+  std::vector<PairConst>
+      wall_const_;  // per particle  // sorted by particle; rebuilt with the neighbour list
   std::vector<ContactRecord> contacts_;
   bool record_ = false;
   std::size_t touching_ = 0;

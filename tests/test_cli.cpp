@@ -280,3 +280,109 @@ TEST_CASE("cli: analyze recomputes a run's analysis from its final state", "[cli
       2);
   CHECK(cohpack("analyze " + (d / "missing.csv").string()).code == 2);
 }
+
+namespace {
+// Two soft spheres (from a state file) flying at each other, in a 1 mm box without gravity.
+std::string pair_scene(const fs::path& dir, double speed, const std::string& extra = "") {
+  std::ofstream(dir / "pair.csv") << "id,x,y,z,radius,vx,vy,vz\n"
+                                  << "7,3e-4,5e-4,5e-4,75e-6," << speed << ",0,0\n"
+                                  << "9,7e-4,5e-4,5e-4,75e-6," << -speed << ",0,0\n";
+  return R"([run]
+name = "pair"
+dt = 1e-7
+t_end = 2e-4
+)" + extra +
+         R"(
+[box]
+lx = 1e-3
+ly = 1e-3
+lz = 1e-3
+
+[particles]
+initial_state = "pair.csv"
+
+[material]
+density = 7870
+youngs_modulus = 2e9
+poisson_ratio = 0.29
+restitution = 0.75
+friction = 0.42
+
+[contact]
+model = "hooke"
+
+[gravity]
+g = [0.0, 0.0, 0.0]
+)";
+}
+}  // namespace
+
+TEST_CASE("cli: the blow-up guard stops a run that goes wrong, with exit 3", "[cli]") {
+  const fs::path d = temp_dir("blowup");
+  SECTION("an overlap above max_overlap names the pair") {
+    // 20 m/s into each other: the Hooke spring (v_ch = 1 m/s) lets them overlap by > 5% of R.
+    const fs::path scene = write(d, "pair.toml", pair_scene(d, 20.0));
+    const Result r = cohpack("run " + scene.string() + " --out " + (d / "o1").string());
+    INFO(r.output);
+    CHECK(r.code == 3);
+    CHECK(r.output.find("particle id 7 and particle id 9 overlap by") != std::string::npos);
+    CHECK(r.output.find("run.max_overlap = 0.05") != std::string::npos);
+    CHECK(fs::exists(d / "o1" / "final_state.csv"));
+    CHECK(fs::exists(d / "o1" / "particles.pvd"));
+    const auto summary = nlohmann::json::parse(slurp(d / "o1" / "summary.json"));
+    CHECK(summary["run"]["stop_reason"] == "failed");
+    // The same collision with the guard raised runs to the end.
+    const Result ok = cohpack("run " + scene.string() + " --set run.max_overlap=0.9 --out " +
+                              (d / "o2").string());
+    CHECK(ok.code == 0);
+  }
+  SECTION("a particle leaving the box names it") {
+    // 2000 m/s: 0.2 mm per step, through the wall in one step.
+    const fs::path scene = write(d, "pair.toml", pair_scene(d, -2000.0, "max_overlap = 1.0\n"));
+    const Result r =
+        cohpack("run " + scene.string() + " --allow-large-dt --out " + (d / "o3").string());
+    INFO(r.output);
+    CHECK(r.code == 3);
+    CHECK(r.output.find("left the box") != std::string::npos);
+  }
+}
+
+TEST_CASE("cli: dt above half the Rayleigh time is refused with exit 3", "[cli]") {
+  const fs::path d = temp_dir("dt");
+  const fs::path scene = write(d, "tiny.toml", tiny_scene());
+  // t_R of a 65 um soft iron sphere is ~6.7e-7 s.
+  Result r = cohpack("run " + scene.string() + " --set run.dt=5e-7 --out " + (d / "o").string());
+  INFO(r.output);
+  CHECK(r.code == 3);
+  CHECK(r.output.find("Rayleigh time") != std::string::npos);
+  CHECK_FALSE(fs::exists(d / "o"));
+  CHECK(cohpack("check " + scene.string() + " --set run.dt=5e-7").code == 3);
+  r = cohpack("run " + scene.string() + " --set run.dt=2.5e-7 --set run.t_end=2e-5 --out " +
+              (d / "w").string());
+  CHECK(r.code == 0);
+  CHECK(r.output.find("warning: run.dt") != std::string::npos);  // 37%: a warning only
+  CHECK(cohpack("run " + scene.string() +
+                " --set run.dt=5e-7 --set run.t_end=1e-5 --allow-large-dt --out " +
+                (d / "a").string())
+            .code == 0);
+}
+
+TEST_CASE("cli: another run's output folder is refused unless --force", "[cli]") {
+  const fs::path d = temp_dir("foreign");
+  const fs::path scene = write(d, "tiny.toml", tiny_scene());
+  const fs::path out = d / "o";
+  REQUIRE(cohpack("run " + scene.string() + " --set run.t_end=1e-4 --out " + out.string()).code ==
+          0);
+  // The same run again: allowed (re-runnable).
+  REQUIRE(cohpack("run " + scene.string() + " --set run.t_end=1e-4 --out " + out.string()).code ==
+          0);
+  const std::string before = slurp(out / "final_state.csv");
+  const Result r =
+      cohpack("run " + scene.string() + " --set run.name='\"other\"' --out " + out.string());
+  CHECK(r.code == 4);
+  CHECK(r.output.find("holds the results of run 'tiny'") != std::string::npos);
+  CHECK(slurp(out / "final_state.csv") == before);
+  CHECK(cohpack("run " + scene.string() + " --set run.name='\"other\"' --set run.t_end=1e-4 " +
+                "--force --out " + out.string())
+            .code == 0);
+}

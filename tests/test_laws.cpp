@@ -63,7 +63,7 @@ PairParams iron_pair(double R_i, double R_j) {
   p.beta = -0.09119050964042538;
   p.mu = mat.friction;
   p.mu_r = mat.rolling_friction;
-  set_hooke_constants(p);
+  set_pair_constants(p);
   return p;
 }
 
@@ -130,6 +130,7 @@ TEST_CASE("Hertz normal law at a given overlap", "[laws]") {
   // Elastic (e = 1): beta = 0, no damping.
   PairParams el = p;
   el.beta = damping_beta(1.0);
+  set_pair_constants(el);  // the damping prefactors derive from beta
   const NormalForce nf1 = HertzNormal::evaluate(d, v_n, el);
   CHECK(nf1.F_n == nf1.F_el);
   CHECK(nf1.g_t == 0.0);
