@@ -187,9 +187,12 @@ struct StateContext {
 };
 
 StateContext state_context(const std::filesystem::path& state, const std::string& box_arg,
-                           double density_arg) {
+                           double density_arg, bool box_from_frame) {
   StateContext ctx;
-  const std::filesystem::path summary_file = state.parent_path() / "summary.json";
+  // A run folder holds summary.json; a frame sits one level down, in frames/.
+  std::filesystem::path summary_file = state.parent_path() / "summary.json";
+  if (!std::filesystem::exists(summary_file))
+    summary_file = state.parent_path().parent_path() / "summary.json";
   nlohmann::json summary;
   if (std::filesystem::exists(summary_file)) {
     std::ifstream in(summary_file);
@@ -210,7 +213,7 @@ StateContext state_context(const std::filesystem::path& state, const std::string
   } else if (summary.contains("bed") && summary["bed"].contains("box")) {
     const auto& b = summary["bed"]["box"];
     ctx.box = {b.at(0).get<double>(), b.at(1).get<double>(), b.at(2).get<double>()};
-  } else {
+  } else if (!box_from_frame) {
     throw InputError(state.string() + ": no box size: pass --box lx,ly,lz (no summary.json in " +
                      state.parent_path().string() + ")");
   }
@@ -218,6 +221,8 @@ StateContext state_context(const std::filesystem::path& state, const std::string
     ctx.density = density_arg;
   else if (summary.contains("inputs") && summary["inputs"].contains("material"))
     ctx.density = summary["inputs"]["material"]["density"].get<double>();
+  else if (box_from_frame)
+    ctx.density = 0;  // masses are not needed by the analysis of a frame
   else
     throw InputError(state.string() + ": no particle density: pass --density (no summary.json in " +
                      state.parent_path().string() + ")");
@@ -228,10 +233,18 @@ int cmd_analyze(const std::string& state, bool json, const std::string& box_arg,
                 const std::string& out_dir) {
   const std::filesystem::path path(state);
   if (!std::filesystem::is_regular_file(path)) throw InputError(state + ": no such state file");
-  if (path.extension() != ".csv")
-    throw InputError(state + ": expected a state CSV (.csv) written by cohpack run");
-  const StateContext ctx = state_context(path, box_arg, density);
-  const analysis::Analysis an = analysis::analyze_state_csv(path, ctx.density, ctx.box);
+  const bool frame = path.extension() == ".vtp";
+  if (!frame && path.extension() != ".csv")
+    throw InputError(state + ": expected a state CSV (.csv) or a particle frame (.vtp)");
+  const StateContext ctx = state_context(path, box_arg, density, frame);
+  analysis::Analysis an;
+  if (frame) {
+    const viz::Frame fr = viz::read_frame(path, ctx.density > 0 ? ctx.density : 1.0);
+    an = analysis::analyze(fr.state, fr.has_contacts ? &fr.contacts : nullptr,
+                           box_arg.empty() ? fr.box : ctx.box);
+  } else {
+    an = analysis::analyze_state_csv(path, ctx.density, ctx.box);
+  }
   const nlohmann::json j = analysis::to_json(an);
   if (!out_dir.empty()) {
     analysis::write_analysis_csvs(an, out_dir);
@@ -304,7 +317,10 @@ int main(int argc, char** argv) {
   double density = 0;
   CLI::App* analyze =
       app.add_subcommand("analyze", "porosity, coordination, RDF and forces of a saved state");
-  analyze->add_option("state", state_file, "a state CSV (e.g. OUT/final_state.csv)")->required();
+  analyze
+      ->add_option("state", state_file,
+                   "a state CSV (OUT/final_state.csv) or a frame (OUT/frames/particles_N.vtp)")
+      ->required();
   analyze->add_flag("--json", as_json, "print the analysis as JSON");
   analyze->add_option("--box", box_arg, "box lx,ly,lz in m (default: the run's summary.json)");
   analyze->add_option("--density", density, "particle density in kg/m^3 (default: the run's)")

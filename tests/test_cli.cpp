@@ -386,3 +386,32 @@ TEST_CASE("cli: another run's output folder is refused unless --force", "[cli]")
                 "--force --out " + out.string())
             .code == 0);
 }
+
+TEST_CASE("cli: analyze a saved .vtp frame gives the run's own numbers, pair forces included",
+          "[cli]") {
+  const fs::path d = temp_dir("analyze_vtp");
+  const fs::path scene = write(d, "tiny.toml", tiny_scene());
+  REQUIRE(
+      cohpack("run " + scene.string() + " --set run.t_end=0.02 --out " + (d / "a").string()).code ==
+      0);
+  const auto live = nlohmann::json::parse(slurp(d / "a" / "summary.json"))["analysis"];
+  fs::path last;
+  for (const auto& e : fs::directory_iterator(d / "a" / "frames"))
+    if (e.path().filename().string().rfind("particles_", 0) == 0 &&
+        (last.empty() || e.path().filename() > last.filename()))
+      last = e.path();
+  REQUIRE_FALSE(last.empty());
+  const Result r = cohpack("analyze " + last.string() + " --json");
+  INFO(r.output);
+  REQUIRE(r.code == 0);
+  const auto j = nlohmann::json::parse(r.output);
+  CHECK(j["porosity"]["bulk"].get<double>() == live["porosity"]["bulk"].get<double>());
+  CHECK(j["coordination"]["mean"].get<double>() == live["coordination"]["mean"].get<double>());
+  CHECK(j["contact_force"]["count"] == live["contact_force"]["count"]);
+  REQUIRE(live["contact_force"]["mean_normal"].is_number());
+  CHECK(j["contact_force"]["mean_normal"].get<double>() ==
+        Approx(live["contact_force"]["mean_normal"].get<double>()).epsilon(1e-12));
+  // A damaged frame is an input error.
+  write(d, "broken.vtp", "<VTKFile type=\"PolyData\"><truncated");
+  CHECK(cohpack("analyze " + (d / "broken.vtp").string() + " --box 1e-3,1e-3,1e-3").code == 2);
+}

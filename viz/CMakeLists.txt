@@ -45,6 +45,7 @@ add_library(cohpack_viz STATIC
   plots.cpp
   paraview_script.cpp
   output_observer.cpp
+  frame_reader.cpp
 )
 target_include_directories(cohpack_viz PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_features(cohpack_viz PUBLIC cxx_std_20)  # std::span in the headers

@@ -38,6 +38,18 @@ int render_frame_command(const std::filesystem::path& frame, const std::string& 
                          const std::string& camera, int width, int height,
                          const std::filesystem::path& out_png);
 
+// A saved particle frame read back: the state (masses from `density`), the box and time from its
+// field data, and the touching contacts from the contacts_NNNNNN.vtp beside it when present.
+// Throws InputError naming the file when it is missing, damaged or not a cohpack frame.
+struct Frame {
+  State state;
+  std::vector<ContactRecord> contacts;
+  bool has_contacts = false;
+  Box box;
+  double time = 0;
+};
+Frame read_frame(const std::filesystem::path& particles_vtp, double density);
+
 // "WxH" (e.g. "1200x900", 16..8192 each) -> {W, H}; throws InputError quoting the text.
 std::pair<int, int> parse_image_size(const std::string& text);
 
