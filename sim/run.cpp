@@ -120,6 +120,15 @@ Sample sample(const System& sys, double v_mean) {
 }  // namespace
 
 namespace {
+// The contacts of the current state, without advancing the system's tangential history (a force
+// evaluation does, so it runs on a copy).
+std::vector<ContactRecord> contacts_now(const System& sys) {
+  System copy = sys;
+  copy.set_record_contacts(true);
+  copy.compute_forces();
+  return copy.contacts();
+}
+
 std::string where(const System& sys) {
   return "at step " + std::to_string(sys.steps()) + " (t = " + fmt(sys.time()) + " s)";
 }
@@ -147,13 +156,11 @@ std::string state_failure(const System& sys) {
 
 // The largest overlap exceeded max_overlap x R: name the pair (from a non-advancing re-evaluation).
 std::string overlap_failure(const System& sys, double limit) {
-  System copy = sys;
-  copy.set_record_contacts(true);
-  copy.compute_forces();
+  const std::vector<ContactRecord> contacts = contacts_now(sys);
   const State& s = sys.state();
   const ContactRecord* worst = nullptr;
   double worst_ratio = 0;
-  for (const ContactRecord& c : copy.contacts()) {
+  for (const ContactRecord& c : contacts) {
     const double R = c.j >= 0 ? std::min(s.R[c.i], s.R[std::size_t(c.j)]) : s.R[c.i];
     if (c.d / R > worst_ratio) {
       worst_ratio = c.d / R;
@@ -235,14 +242,14 @@ RunResult run_simulation(const Scene& scene, System& sys, RunObserver& observer,
   const double N = double(sys.state().size());
 
   int frame = 0;
-  const auto emit = [&](bool final) {
+  const auto emit = [&](bool final, const std::vector<ContactRecord>& contacts) {
     Snapshot snap;
     snap.frame = frame++;
     snap.time = sys.time();
     snap.step = sys.steps();
     snap.final = final;
     snap.state = &sys.state();
-    snap.contacts = &sys.contacts();
+    snap.contacts = &contacts;
     snap.box = sys.params().box;
     snap.params = &sys.params();
     observer.on_frame(snap);
@@ -250,7 +257,7 @@ RunResult run_simulation(const Scene& scene, System& sys, RunObserver& observer,
   // Frames need the contact list of the last force evaluation: record it at frame steps only.
   sys.set_record_contacts(true);
   sys.compute_forces();
-  emit(false);
+  emit(false, sys.contacts());
   sys.set_record_contacts(false);
   observer.on_sample(sample(sys, sys.mean_speed()));
 
@@ -274,7 +281,7 @@ RunResult run_simulation(const Scene& scene, System& sys, RunObserver& observer,
     const bool frame_step = frame_steps > 0 && next % frame_steps == 0 && next < last_step;
     sys.set_record_contacts(frame_step || next == last_step);
     sys.step();
-    if (frame_step) emit(false);
+    if (frame_step) emit(false, sys.contacts());
     if (sys.max_overlap_ratio() > scene.run.max_overlap) {
       // A particle that went through a wall in one step is the more telling report.
       res.stop = StopReason::Failed;
@@ -325,25 +332,8 @@ RunResult run_simulation(const Scene& scene, System& sys, RunObserver& observer,
   if (sys.steps() % settle_every != 0) observer.on_sample(sample(sys, sys.mean_speed()));
   // The final frame shows the contacts of the last step. A run stopped early did not record
   // them; a force evaluation advances the tangential history, so re-evaluate on a copy.
-  if (sys.steps() != last_step) {
-    System copy = sys;
-    copy.set_record_contacts(true);
-    copy.compute_forces();
-    Snapshot snap;
-    snap.frame = frame++;
-    snap.time = sys.time();
-    snap.step = sys.steps();
-    snap.final = true;
-    snap.state = &sys.state();
-    snap.contacts = &copy.contacts();
-    snap.box = sys.params().box;
-    snap.params = &sys.params();
-    observer.on_frame(snap);
-    res.final_contacts = copy.contacts();
-  } else {
-    emit(true);
-    res.final_contacts = sys.contacts();
-  }
+  res.final_contacts = sys.steps() == last_step ? sys.contacts() : contacts_now(sys);
+  emit(true, res.final_contacts);
   sys.set_record_contacts(false);
 
   res.steps = sys.steps() - first_step;
