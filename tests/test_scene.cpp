@@ -92,7 +92,7 @@ struct TempDir {
 
 const std::string kRunKeys =
     "unknown key: expected one of name, dt, t_end, settle_speed, settle_check_every, seed, "
-    "threads, skin";
+    "threads, skin, max_overlap";
 const std::string kSections =
     "unknown key: expected one of run, box, particles, material, contact, walls, gravity, output";
 
@@ -384,6 +384,9 @@ TEST_CASE("scene: out-of-range values", "[scene]") {
                     "s.toml:18: material.poisson_ratio = 0.5: a number in [0, 0.5)");
   CHECK_NOTHROW(parse(with("poisson_ratio = 0.29", "poisson_ratio = 0")));
   CHECK_THROWS_WITH(parse(with("dt = 1e-8", "dt = 0")), "s.toml:3: run.dt = 0: a number > 0");
+  CHECK_THROWS_WITH(parse(with("dt = 1e-8", "dt = 1e-8\nmax_overlap = 0")),
+                    "s.toml:4: run.max_overlap = 0: a number in (0, 1]");
+  CHECK(parse(kMinimal).run.max_overlap == 0.05);
   CHECK_THROWS_WITH(parse(with("dt = 1e-8", "dt = -1.0")), "s.toml:3: run.dt = -1.0: a number > 0");
   CHECK_THROWS_WITH(parse(with("dt = 1e-8", "dt = nan")), "s.toml:3: run.dt = nan: a number > 0");
   CHECK_THROWS_WITH(parse(with("initial_porosity = 0.75", "initial_porosity = 1.0")),
