@@ -315,7 +315,8 @@ void System::add_elastic_energy(Energies& e) const {
     for (std::uint32_t k = nlist_.start[i]; k < nlist_.start[i + 1]; ++k) {
       const std::uint32_t j = nlist_.j[k];
       const double d = s.R[i] + s.R[j] - (s.x[i] - s.x[j]).norm();
-      if (d > 0) e.elastic_normal += Model::normal_law::elastic_energy(d, pair_params(i, j));
+      if (d > 0)
+        e.elastic_normal += Model::normal_law::elastic_energy(d, params_with(pair_const_[k]));
     }
 }
 
@@ -326,7 +327,8 @@ void System::add_wall_elastic_energy(Energies& e) const {
     for (int w = 0; w < 6; ++w) {
       const Wall& wall = walls_[w];
       const double d = s.R[i] - wall.sign * (s.x[i][wall.axis] - wall.position);
-      if (d > 0) e.elastic_normal += Model::normal_law::elastic_energy(d, wall_params(i));
+      if (d > 0)
+        e.elastic_normal += Model::normal_law::elastic_energy(d, params_with(wall_const_[i]));
     }
 }
 
