@@ -1,5 +1,6 @@
 // The cohpack command line end to end: exit codes, messages, and that bad input writes nothing.
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <array>
@@ -33,7 +34,9 @@ Result cohpack(const std::string& args) {
 }
 
 fs::path temp_dir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("cohpack_cli_" + name);
+  // One folder per process, so concurrent test runs (ctest -j, a sanitizer build) never share it.
+  const fs::path d =
+      fs::temp_directory_path() / ("cohpack_cli_" + std::to_string(getpid()) + "_" + name);
   fs::remove_all(d);
   fs::create_directories(d);
   return d;
