@@ -59,11 +59,11 @@ mkdir -p "$work" "$build/artifacts" tests/fuzz/corpus
 seeds=(tests/fuzz/corpus scenes)
 [[ -d tests/bad_scenes ]] && seeds+=(tests/bad_scenes)
 
-# Limits of the issue: any input taking > 5 s or > 512 MB is a bug. No leak checks while fuzzing
-# (the loader holds nothing between inputs; leaks are checked by scripts/sanitize.sh).
+# Limits of the issue: any input taking > 5 s or > 512 MB is a bug. libFuzzer also reports an
+# input after which memory is leaked (LeakSanitizer).
 opts=(-rss_limit_mb=512 -malloc_limit_mb=512 -timeout=5 -max_len=8192
       -dict=tests/fuzz/scene.dict -artifact_prefix="$build/artifacts/" -print_final_stats=1)
-export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=0:abort_on_error=0}"
+export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1}"
 export UBSAN_OPTIONS="${UBSAN_OPTIONS:-halt_on_error=1:print_stacktrace=1}"
 
 case "$mode" in

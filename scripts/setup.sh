@@ -5,7 +5,7 @@ packages=(
   build-essential cmake git pkg-config
   libeigen3-dev libcli11-dev catch2 libtomlplusplus-dev nlohmann-json3-dev
   libvtk9-dev libosmesa6-dev
-  libbenchmark-dev clang
+  libbenchmark-dev clang libclang-rt-14-dev
 )
 missing=()
 for p in "${packages[@]}"; do
