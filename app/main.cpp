@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <optional>
 #include <sstream>
 
 #include <toml++/toml.h>
@@ -12,6 +13,7 @@
 
 #include "sim/analysis.hpp"
 #include "sim/check.hpp"
+#include "sim/checkpoint.hpp"
 #include "sim/fileio.hpp"
 #include "sim/run.hpp"
 #include "sim/state_io.hpp"
@@ -106,24 +108,104 @@ int cmd_check(const std::string& file, const std::vector<std::string>& sets, boo
   return kOk;
 }
 
-int cmd_run(const std::string& file, const std::vector<std::string>& sets,
-            const std::string& out_arg, int threads, bool allow_large_dt, bool force) {
-  Scene scene = load(file, sets);
-  if (threads > 0) scene.run.threads = threads;
-  // Everything that can fail on input happens before anything is written.
-  const InitialBed bed = make_initial_bed(scene);
+// What `cohpack run` was asked to do: a fresh run of a scene, or --resume of a run folder.
+struct RunRequest {
+  std::string scene_file;
+  std::vector<std::string> sets;
+  std::string out_arg;
+  std::string resume_dir;        // non-empty: continue the run in this folder
+  int threads = 0;               // 0: the scene's (fresh) or the checkpoint's (resume)
+  double checkpoint_every = -1;  // wall seconds; < 0: the scene's [output] checkpoint_every
+  bool allow_large_dt = false, force = false;
+};
+
+// A prepared run: the scene, its bed, the restored or new solver, where it writes.
+struct PreparedRun {
+  Scene scene;
+  InitialBed bed;
+  std::filesystem::path out;
+  std::unique_ptr<System> sys;
+  std::optional<LoopState> resume;
+};
+
+std::optional<std::string> finished_stop(const std::filesystem::path& out) {
+  std::ifstream in(out / "summary.json");
+  if (!in) return std::nullopt;
+  try {
+    const nlohmann::json j = nlohmann::json::parse(in);
+    const std::string stop = j.at("run").at("stop_reason").get<std::string>();
+    if (stop == to_string(StopReason::TEnd) || stop == to_string(StopReason::Settled)) return stop;
+  } catch (const nlohmann::json::exception&) {
+  }
+  return std::nullopt;
+}
+
+PreparedRun prepare_resume(const RunRequest& req) {
+  PreparedRun p;
+  p.out = req.resume_dir;
+  const std::filesystem::path file = p.out / "checkpoint.bin";
+  if (!std::filesystem::is_directory(p.out))
+    throw InputError("--resume " + req.resume_dir + ": no such run folder");
+  if (!std::filesystem::exists(file))
+    throw InputError("--resume " + req.resume_dir + ": no checkpoint.bin there to resume from");
+  Checkpoint ck = read_checkpoint(file);
+  if (ck.kind == CheckpointKind::Failed)
+    throw InputError(file.string() +
+                     ": written when the run failed (see its log.txt and summary.json); it is "
+                     "for inspection, not for resuming: fix the scene and start the run anew");
+  p.scene = parse_scene(ck.resolved_toml, p.out / "scene.toml");
+  p.scene.run.threads = req.threads > 0 ? req.threads : ck.threads;
+  if (req.threads > 0 && req.threads != ck.threads)
+    std::cerr << "warning: resuming with " << req.threads << " threads, the run had " << ck.threads
+              << ": the result is not bit-identical to an uninterrupted run (same physics)\n";
+  p.bed.box = ck.box;
+  p.bed.radii = radius_stats(ck.system.state.R);
+  p.bed.inserted = ck.inserted;
+  p.sys = std::make_unique<System>(solver_params(p.scene, ck.box), ck.system.state);
+  p.sys->restore(ck.system);
+  p.resume = std::move(ck.loop);
+  return p;
+}
+
+int cmd_run(const RunRequest& req) {
+  PreparedRun p;
+  const bool resuming = !req.resume_dir.empty();
+  if (resuming) {
+    if (const auto stop = finished_stop(req.resume_dir)) {
+      std::cout << req.resume_dir << ": the run has already finished (" << *stop
+                << "); nothing to resume\n";
+      return kOk;
+    }
+    p = prepare_resume(req);
+  } else {
+    p.scene = load(req.scene_file, req.sets);
+    if (req.threads > 0) p.scene.run.threads = req.threads;
+    // Everything that can fail on input happens before anything is written.
+    p.bed = make_initial_bed(p.scene);
+  }
+  Scene& scene = p.scene;
+  const InitialBed& bed = p.bed;
   const TimeStepCheck dt = time_step_check(scene, bed.radii.min);
-  if (dt.verdict == TimeStepVerdict::Refuse && !allow_large_dt) {
+  if (dt.verdict == TimeStepVerdict::Refuse && !req.allow_large_dt && !resuming) {
     std::cerr << "error: " << dt.message << "\n";
     return kNumerical;
   }
-  if (dt.verdict != TimeStepVerdict::Ok) std::cerr << "warning: " << dt.message << "\n";
-  const std::filesystem::path out = output_dir(scene, out_arg);
-  refuse_foreign_results(out, scene.run.name, force);
+  if (dt.verdict != TimeStepVerdict::Ok && !resuming)
+    std::cerr << "warning: " << dt.message << "\n";
+  if (!resuming) {
+    p.out = output_dir(scene, req.out_arg);
+    refuse_foreign_results(p.out, scene.run.name, req.force);
+  }
+  const std::filesystem::path& out = p.out;
   const std::unique_ptr<RunObserver> outputs = viz::make_output_observer(scene, out);
   ensure_directory(out);
-  write_file_atomic(out / "scene.toml", scene.resolved_toml);
-  std::ofstream log(out / "log.txt");
+  if (!resuming) {
+    write_file_atomic(out / "scene.toml", scene.resolved_toml);
+    // A checkpoint left by an earlier attempt of this run must not be resumed into this one.
+    std::error_code ec;
+    std::filesystem::remove(out / "checkpoint.bin", ec);
+  }
+  std::ofstream log(out / "log.txt", resuming ? std::ios::app : std::ios::trunc);
   ConsoleObserver console(log ? &log : nullptr);
   TimeSeriesWriter timeseries(out / "timeseries.csv");
   ObserverList observers;
@@ -135,23 +217,48 @@ int cmd_run(const std::string& file, const std::vector<std::string>& sets,
     std::snprintf(buf, sizeof buf,
                   "%zu particles (%s): radius mean %.6g m, std %.4g m, min %.6g m, max %.6g m; "
                   "box %.6g x %.6g x %.6g m",
-                  bed.state.size(), to_string(scene.particles.distribution), bed.radii.mean,
-                  bed.radii.std, bed.radii.min, bed.radii.max, bed.box.lx, bed.box.ly, bed.box.lz);
+                  resuming ? p.sys->state().size() : bed.state.size(),
+                  to_string(scene.particles.distribution), bed.radii.mean, bed.radii.std,
+                  bed.radii.min, bed.radii.max, bed.box.lx, bed.box.ly, bed.box.lz);
     console.say(buf);
   }
-  System sys(solver_params(scene, bed.box), bed.state);
+  if (!resuming) p.sys = std::make_unique<System>(solver_params(scene, bed.box), bed.state);
+  System& sys = *p.sys;
   {
     char buf[512];
-    std::snprintf(buf, sizeof buf, "run %s -> %s  (dt %g s, t_end %g s, skin %g m, %s)",
-                  scene.run.name.c_str(), out.string().c_str(), scene.run.dt, scene.run.t_end,
-                  sys.params().skin, to_string(scene.contact.model));
+    std::snprintf(buf, sizeof buf, "%s %s -> %s  (dt %g s, t_end %g s, skin %g m, %s)",
+                  resuming ? "resume" : "run", scene.run.name.c_str(), out.string().c_str(),
+                  scene.run.dt, scene.run.t_end, sys.params().skin, to_string(scene.contact.model));
     console.say(buf);
+    if (resuming) {
+      std::snprintf(buf, sizeof buf, "resumed at step %lld (t = %g s), frame %zu, %d threads",
+                    (long long)sys.steps(), sys.time(), p.resume->frame_times.size(),
+                    sys.threads());
+      console.say(buf);
+    }
   }
 
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   RunOptions opts;
   opts.interrupt = &g_interrupt;
+  opts.resume = p.resume ? &*p.resume : nullptr;
+  opts.checkpoint_every =
+      req.checkpoint_every >= 0 ? req.checkpoint_every : scene.output.checkpoint_every;
+  opts.checkpoint = [&](const System& s, const LoopState& loop, CheckpointKind kind) {
+    Checkpoint ck;
+    ck.kind = kind;
+    ck.resolved_toml = scene.resolved_toml;
+    ck.box = bed.box;
+    ck.inserted = bed.inserted;
+    ck.threads = s.threads();
+    ck.system = s.snapshot();
+    ck.loop = loop;
+    write_checkpoint(out / "checkpoint.bin", ck);
+    if (kind != CheckpointKind::Periodic)
+      console.say(std::string("checkpoint (") + to_string(kind) + ") written at step " +
+                  std::to_string(s.steps()) + ": " + (out / "checkpoint.bin").string());
+  };
   const RunResult res = run_simulation(scene, sys, observers, opts);
   std::signal(SIGINT, SIG_DFL);
   std::signal(SIGTERM, SIG_DFL);
@@ -170,6 +277,8 @@ int cmd_run(const std::string& file, const std::vector<std::string>& sets,
                 to_string(res.stop), res.message.c_str(), (long long)res.steps, res.wall_seconds,
                 res.particle_steps_per_second);
   console.say(buf);
+  if (res.stop == StopReason::Interrupted)
+    console.say("resume with: cohpack run --resume " + out.string());
   switch (res.stop) {
     case StopReason::Interrupted:
       return kInterrupted;
@@ -284,18 +393,30 @@ int main(int argc, char** argv) {
 
   std::string scene_file, out_dir;
   std::vector<std::string> sets;
-  int threads = 0;
 
   CLI::App* run = app.add_subcommand("run", "run a scene: settle the bed and write its outputs");
-  run->add_option("scene", scene_file, "scene file (TOML)")->required();
-  run->add_option("--out,-o", out_dir, "output folder (default: [output] dir, else out/<name>)");
-  run->add_option("--set", sets, "override a scene value: section.key=TOML value")
-      ->type_name("KEY=VALUE");
-  run->add_option("--threads", threads, "solver threads (overrides [run] threads)")
+  RunRequest run_req;
+  CLI::Option* run_scene = run->add_option("scene", run_req.scene_file, "scene file (TOML)");
+  CLI::Option* run_out = run->add_option("--out,-o", run_req.out_arg,
+                                         "output folder (default: [output] dir, else out/<name>)");
+  CLI::Option* run_set =
+      run->add_option("--set", run_req.sets, "override a scene value: section.key=TOML value")
+          ->type_name("KEY=VALUE");
+  CLI::Option* run_resume = run->add_option(
+      "--resume", run_req.resume_dir,
+      "continue the run in this output folder from its checkpoint.bin (no scene argument)");
+  run_resume->excludes(run_scene)->excludes(run_out)->excludes(run_set);
+  run->add_option("--threads", run_req.threads,
+                  "solver threads (overrides [run] threads; on --resume, the checkpoint's)")
       ->check(CLI::Range(1, 1024));
-  bool allow_large_dt = false, force = false;
-  run->add_flag("--allow-large-dt", allow_large_dt, "run even when dt > 50% of the Rayleigh time");
-  run->add_flag("--force", force, "write into a folder that holds another run's results");
+  run->add_option("--checkpoint-every", run_req.checkpoint_every,
+                  "wall-clock seconds between checkpoints (overrides [output] checkpoint_every; "
+                  "0: only when stopped)")
+      ->check(CLI::NonNegativeNumber);
+  bool allow_large_dt = false;
+  run->add_flag("--allow-large-dt", run_req.allow_large_dt,
+                "run even when dt > 50% of the Rayleigh time");
+  run->add_flag("--force", run_req.force, "write into a folder that holds another run's results");
 
   CLI::App* check = app.add_subcommand("check", "validate a scene and print derived quantities");
   check->add_option("scene", scene_file, "scene file (TOML)")->required();
@@ -327,6 +448,7 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   analyze->add_option("--out,-o", out_dir, "also write the CSVs and analysis.json here");
 
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -335,7 +457,11 @@ int main(int argc, char** argv) {
   }
 
   try {
-    if (*run) return cmd_run(scene_file, sets, out_dir, threads, allow_large_dt, force);
+    if (*run) {
+      if (run_req.scene_file.empty() && run_req.resume_dir.empty())
+        throw InputError("run: give a scene file, or --resume OUTDIR");
+      return cmd_run(run_req);
+    }
     if (*check) return cmd_check(scene_file, sets, allow_large_dt);
     if (*analyze) return cmd_analyze(state_file, as_json, box_arg, density, out_dir);
     if (*render) {

@@ -8,6 +8,7 @@ add_library(cohpack_sim STATIC
   fileio.cpp
   rng.cpp
   insertion.cpp
+  checkpoint.cpp
   neighbour_list.cpp
   system.cpp
   run.cpp

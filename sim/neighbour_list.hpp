@@ -2,6 +2,7 @@
 // Linked cells + Verlet half list (j > i) with a skin, stored as contiguous CSR arrays. The
 // tangential history of each pair sits beside its entry and is carried over at every rebuild.
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include "sim/state.hpp"
@@ -29,6 +30,13 @@ class NeighbourList {
   double skin() const { return skin_; }
   double reach() const { return reach_; }
   std::size_t memory_bytes() const;
+  // Positions at the last build (the rebuild test measures travel from them) [m].
+  const std::vector<Vec3>& positions_at_build() const { return x_at_build_; }
+  // Put back a list saved in a checkpoint (start, j, xi and spring_energy set by the caller).
+  void restore(std::vector<Vec3> x_at_build, std::int64_t builds) {
+    x_at_build_ = std::move(x_at_build);
+    builds_ = builds;
+  }
 
   std::vector<std::uint32_t> start;   // entries of particle i: [start[i], start[i+1])
   std::vector<std::uint32_t> j;       // partner index (> i)

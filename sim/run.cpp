@@ -27,6 +27,18 @@ const char* to_string(StopReason r) {
   return "?";
 }
 
+const char* to_string(CheckpointKind k) {
+  switch (k) {
+    case CheckpointKind::Periodic:
+      return "periodic";
+    case CheckpointKind::Interrupted:
+      return "interrupted";
+    case CheckpointKind::Failed:
+      return "failed";
+  }
+  return "?";
+}
+
 SolverParams solver_params(const Scene& scene, const Box& box) {
   SolverParams p;
   p.dt = scene.run.dt;
@@ -208,15 +220,45 @@ void speed_warnings(const System& sys, RunObserver& observer, bool& warned_conta
 }
 }  // namespace
 
-TimeSeriesWriter::TimeSeriesWriter(const std::filesystem::path& file) : file_(file) {
-  out_ = std::make_unique<std::ofstream>(file, std::ios::trunc);
-  if (!*out_) throw OutputError("cannot write " + file.string());
-  *out_ << "t,step,kinetic,rotational,potential,elastic_normal,elastic_tangential,dissipated,"
-           "cohesion_work,total,mean_speed,contacts,coordination,bed_height\n";
-  out_->flush();
+namespace {
+const char* const kTimeSeriesHeader =
+    "t,step,kinetic,rotational,potential,elastic_normal,elastic_tangential,dissipated,"
+    "cohesion_work,total,mean_speed,contacts,coordination,bed_height\n";
+}
+
+TimeSeriesWriter::TimeSeriesWriter(const std::filesystem::path& file) : file_(file) {}
+
+void TimeSeriesWriter::on_resume(const ResumePoint& r) {
+  // Keep the header and the regular rows up to the checkpoint; later rows (and a row written
+  // when the run stopped between samples) are redone by the resumed run.
+  std::string kept = kTimeSeriesHeader;
+  std::ifstream in(file_);
+  std::string line;
+  bool header = true;
+  while (std::getline(in, line)) {
+    if (header) {
+      header = false;
+      continue;
+    }
+    const std::size_t comma = line.find(',');
+    if (comma == std::string::npos || in.eof()) break;  // a cut last line (no newline)
+    long long step = -1;
+    if (std::sscanf(line.c_str() + comma + 1, "%lld", &step) != 1) break;
+    if (step > r.step) break;
+    if (step % std::max<std::int64_t>(1, r.sample_every) == 0) kept += line + "\n";
+  }
+  in.close();
+  write_file_atomic(file_, kept);
+  out_ = std::make_unique<std::ofstream>(file_, std::ios::app);
+  if (!*out_) throw OutputError("cannot write " + file_.string());
 }
 
 void TimeSeriesWriter::on_sample(const Sample& s) {
+  if (!out_) {
+    out_ = std::make_unique<std::ofstream>(file_, std::ios::trunc);
+    if (!*out_) throw OutputError("cannot write " + file_.string());
+    *out_ << kTimeSeriesHeader;
+  }
   char buf[512];
   const Energies& e = s.energy;
   std::snprintf(buf, sizeof buf,
@@ -241,8 +283,11 @@ RunResult run_simulation(const Scene& scene, System& sys, RunObserver& observer,
   const std::int64_t settle_every = std::max<std::int64_t>(1, scene.run.settle_check_every);
   const double N = double(sys.state().size());
 
-  int frame = 0;
+  LoopState loop = options.resume ? *options.resume : LoopState{};
+  if (options.resume) ++loop.segments;
+  int frame = int(loop.frame_times.size());
   const auto emit = [&](bool final, const std::vector<ContactRecord>& contacts) {
+    if (!final) loop.frame_times.push_back(sys.time());
     Snapshot snap;
     snap.frame = frame++;
     snap.time = sys.time();
@@ -254,17 +299,32 @@ RunResult run_simulation(const Scene& scene, System& sys, RunObserver& observer,
     snap.params = &sys.params();
     observer.on_frame(snap);
   };
-  // Frames need the contact list of the last force evaluation: record it at frame steps only.
-  sys.set_record_contacts(true);
-  sys.compute_forces();
-  emit(false, sys.contacts());
-  sys.set_record_contacts(false);
-  observer.on_sample(sample(sys, sys.mean_speed()));
+  const auto elapsed = [&] { return std::chrono::duration<double>(clock::now() - t0).count(); };
+  const auto save = [&](CheckpointKind kind) {
+    if (!options.checkpoint) return;
+    LoopState now = loop;
+    now.steps_before = loop.steps_before + (sys.steps() - first_step);
+    now.wall_before = loop.wall_before + elapsed();
+    options.checkpoint(sys, now, kind);
+  };
+  if (options.resume) {
+    // The restored System already holds the forces of its step: no evaluation, no frame 0.
+    observer.on_resume({sys.steps(), settle_every, loop.frame_times});
+  } else {
+    // Frames need the contact list of the last force evaluation: record it at frame steps only.
+    sys.set_record_contacts(true);
+    sys.compute_forces();
+    emit(false, sys.contacts());
+    sys.set_record_contacts(false);
+    observer.on_sample(sample(sys, sys.mean_speed()));
+  }
 
   RunResult res;
-  bool armed = false;  // the settle test starts once the bed has moved
-  bool warned_contact_time = false, warned_skin = false;
+  bool& armed = loop.settle_armed;  // the settle test starts once the bed has moved
+  bool& warned_contact_time = loop.warned_contact_time;
+  bool& warned_skin = loop.warned_skin;
   auto last_report = t0;
+  auto last_checkpoint = t0;
   std::int64_t last_report_step = sys.steps();
   while (true) {
     if (sys.steps() >= last_step) {
@@ -327,8 +387,16 @@ RunResult run_simulation(const Scene& scene, System& sys, RunObserver& observer,
         last_report = now;
         last_report_step = sys.steps();
       }
+      if (options.checkpoint_every > 0 &&
+          std::chrono::duration<double>(now - last_checkpoint).count() >=
+              options.checkpoint_every) {
+        save(CheckpointKind::Periodic);
+        last_checkpoint = clock::now();
+      }
     }
   }
+  if (res.stop == StopReason::Interrupted) save(CheckpointKind::Interrupted);
+  if (res.stop == StopReason::Failed) save(CheckpointKind::Failed);
   if (sys.steps() % settle_every != 0) observer.on_sample(sample(sys, sys.mean_speed()));
   // The final frame shows the contacts of the last step. A run stopped early did not record
   // them; a force evaluation advances the tangential history, so re-evaluate on a copy.
@@ -336,9 +404,10 @@ RunResult run_simulation(const Scene& scene, System& sys, RunObserver& observer,
   emit(true, res.final_contacts);
   sys.set_record_contacts(false);
 
-  res.steps = sys.steps() - first_step;
+  res.steps = loop.steps_before + (sys.steps() - first_step);
   res.time = sys.time();
-  res.wall_seconds = std::chrono::duration<double>(clock::now() - t0).count();
+  res.wall_seconds = loop.wall_before + elapsed();
+  res.segments = loop.segments;
   res.particle_steps_per_second =
       res.wall_seconds > 0 ? double(res.steps) * N / res.wall_seconds : 0.0;
   res.threads = sys.threads();
@@ -366,6 +435,7 @@ nlohmann::json run_summary(const Scene& scene, const InitialBed& bed, const Syst
               {"wall_seconds", r.wall_seconds},
               {"particle_steps_per_second", r.particle_steps_per_second},
               {"threads", r.threads},
+              {"segments", r.segments},
               {"neighbour_builds", sys.neighbours().builds()},
               {"contacts", sys.touching_count()},
               {"mean_speed", sys.mean_speed()},

@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -67,9 +68,17 @@ struct Sample {
   double bed_height = 0;     // mean column height of the free surface [m]
 };
 
+// Where a resumed run picks up: observers drop what was written after it and continue.
+struct ResumePoint {
+  std::int64_t step = 0;            // the checkpoint's step
+  std::int64_t sample_every = 1;    // steps between regular samples (run.settle_check_every)
+  std::vector<double> frame_times;  // the regular frames written before it, in order [s]
+};
+
 class RunObserver {
  public:
   virtual ~RunObserver() = default;
+  virtual void on_resume(const ResumePoint&) {}
   virtual void on_frame(const Snapshot&) {}
   virtual void on_progress(const Progress&) {}
   virtual void on_sample(const Sample&) {}
@@ -80,6 +89,9 @@ class RunObserver {
 class ObserverList : public RunObserver {
  public:
   void add(RunObserver* o) { list_.push_back(o); }
+  void on_resume(const ResumePoint& r) override {
+    for (RunObserver* o : list_) o->on_resume(r);
+  }
   void on_frame(const Snapshot& s) override {
     for (RunObserver* o : list_) o->on_frame(s);
   }
@@ -97,10 +109,13 @@ class ObserverList : public RunObserver {
   std::vector<RunObserver*> list_;
 };
 
-// Writes OUT/timeseries.csv, one flushed row per sample (a stopped run keeps every row so far).
+// Writes OUT/timeseries.csv, one flushed row per sample (a stopped run keeps every row so far;
+// a killed one may leave a cut last line, which a resume drops). A fresh run starts the file at
+// its first sample; a resumed one keeps the regular rows up to the checkpoint and appends.
 class TimeSeriesWriter : public RunObserver {
  public:
   explicit TimeSeriesWriter(const std::filesystem::path& file);
+  void on_resume(const ResumePoint& r) override;
   void on_sample(const Sample& s) override;
 
  private:
@@ -108,17 +123,36 @@ class TimeSeriesWriter : public RunObserver {
   std::unique_ptr<std::ofstream> out_;
 };
 
+// The time loop's own counters: with a SystemSnapshot, what a checkpoint holds.
+struct LoopState {
+  std::vector<double> frame_times;  // the regular frames written so far [s]
+  bool settle_armed = false;        // the mean speed has exceeded settle_speed once
+  bool warned_contact_time = false, warned_skin = false;
+  std::int64_t steps_before = 0;  // steps of the run's earlier segments
+  double wall_before = 0;         // wall seconds of the run's earlier segments [s]
+  int segments = 1;               // 1 + the resumes so far
+};
+
+// Why a checkpoint was written: a failed run's is for inspection, not for resuming.
+enum class CheckpointKind : std::uint8_t { Periodic = 0, Interrupted = 1, Failed = 2 };
+const char* to_string(CheckpointKind k);
+
 struct RunOptions {
   std::atomic<bool>* interrupt = nullptr;  // set by a signal handler to stop cleanly
   double progress_interval = 2.0;          // wall seconds between progress reports
+  const LoopState* resume = nullptr;       // continue from a checkpoint (System restored)
+  double checkpoint_every = 0;             // wall seconds between periodic checkpoints; 0: none
+  // Called with the state to save: periodically, and when interrupted or failed.
+  std::function<void(const System&, const LoopState&, CheckpointKind)> checkpoint;
 };
 
 struct RunResult {
   StopReason stop = StopReason::TEnd;
-  std::string message;     // why it stopped, in words
-  std::int64_t steps = 0;  // steps taken in this run
-  double time = 0;         // simulated time at the end [s]
-  double wall_seconds = 0;
+  std::string message;      // why it stopped, in words
+  std::int64_t steps = 0;   // steps taken by the run (all segments, when resumed)
+  double time = 0;          // simulated time at the end [s]
+  double wall_seconds = 0;  // all segments
+  int segments = 1;         // 1 + the number of resumes
   double particle_steps_per_second = 0;
   int threads = 1;
   std::vector<ContactRecord> final_contacts;  // the contacts of the final state

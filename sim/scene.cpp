@@ -122,7 +122,7 @@ const std::vector<SectionSchema>& schema() {
       {"gravity", {"g"}},
       {"output",
        {"dir", "every", "frames", "contacts", "snapshots", "plots", "color_by", "render_every",
-        "views", "image_width", "image_height"}},
+        "views", "image_width", "image_height", "checkpoint_every"}},
   };
   return s;
 }
@@ -532,7 +532,8 @@ toml::table resolved_table(const Scene& sc) {
                      {"render_every", o.render_every},
                      {"views", std::move(views)},
                      {"image_width", o.image_width},
-                     {"image_height", o.image_height}};
+                     {"image_height", o.image_height},
+                     {"checkpoint_every", o.checkpoint_every}};
   if (o.dir) output.insert_or_assign("dir", *o.dir);
   t.insert_or_assign("output", std::move(output));
   return t;
@@ -764,6 +765,7 @@ Scene parse_scene(const std::string& text, const std::filesystem::path& file,
     o.views = read_views(s);
     o.image_width = static_cast<int>(s.integer("image_width", 16, 8192).value_or(1200));
     o.image_height = static_cast<int>(s.integer("image_height", 16, 8192).value_or(900));
+    o.checkpoint_every = s.number("checkpoint_every", kNonNegative).value_or(600.0);
   }
 
   sc.resolved_toml = stream_resolved(resolved_table(sc), sc, overrides);

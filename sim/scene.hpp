@@ -88,6 +88,7 @@ struct OutputConfig {
   int render_every = 0;  // render every k-th frame (0: initial and final only)
   std::vector<std::string> views = {"iso"};
   int image_width = 1200, image_height = 900;
+  double checkpoint_every = 600;  // wall-clock seconds between checkpoints; 0: only when stopped
 };
 
 struct Scene {

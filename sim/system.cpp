@@ -47,6 +47,44 @@ System::System(SolverParams params, State state)
   compute_forces();
 }
 
+SystemSnapshot System::snapshot() const {
+  SystemSnapshot snap;
+  snap.state = state_;
+  snap.list_start = nlist_.start;
+  snap.list_j = nlist_.j;
+  snap.list_xi = nlist_.xi;
+  snap.list_energy = nlist_.spring_energy;
+  snap.x_at_build = nlist_.positions_at_build();
+  snap.list_builds = nlist_.builds();
+  snap.wall_xi = wall_xi_;
+  snap.wall_energy = wall_energy_;
+  snap.E_diss = E_diss_;
+  snap.W_coh = W_coh_;
+  snap.steps = steps_;
+  snap.touching = touching_;
+  snap.max_overlap_ratio = max_overlap_ratio_;
+  return snap;
+}
+
+void System::restore(const SystemSnapshot& snap) {
+  state_ = snap.state;
+  nlist_.start = snap.list_start;
+  nlist_.j = snap.list_j;
+  nlist_.xi = snap.list_xi;
+  nlist_.spring_energy = snap.list_energy;
+  nlist_.restore(snap.x_at_build, snap.list_builds);
+  wall_xi_ = snap.wall_xi;
+  wall_energy_ = snap.wall_energy;
+  E_diss_ = snap.E_diss;
+  W_coh_ = snap.W_coh;
+  steps_ = snap.steps;
+  touching_ = std::size_t(snap.touching);
+  max_overlap_ratio_ = snap.max_overlap_ratio;
+  // Thread split, near-wall list and pair constants follow from the restored list.
+  split_build_ = -1;
+  pair_split_.clear();
+}
+
 PairParams System::pair_params(std::size_t i, std::size_t j) const {
   PairParams p = base_;
   p.R_star = effective_radius(state_.R[i], state_.R[j]);
@@ -162,12 +200,14 @@ void System::wall_forces(std::size_t k_begin, std::size_t k_end, ThreadTally& ta
 // half the skin in that time, so only those within R + reach + skin of a wall are tested.
 void System::find_near_walls() {
   const State& s = state_;
+  // From the positions at the build (not the current ones), so a restored System picks the same.
+  const std::vector<Vec3>& x = nlist_.positions_at_build();
   const double reach = (params_.vdw && params_.wall_vdw) ? params_.vdw_params.cutoff : 0.0;
   near_wall_.clear();
   for (std::size_t i = 0; i < s.size(); ++i)
     for (int w = 0; w < 6; ++w) {
       const Wall& wall = walls_[w];
-      const double h = wall.sign * (s.x[i][wall.axis] - wall.position);
+      const double h = wall.sign * (x[i][wall.axis] - wall.position);
       if (h < s.R[i] + reach + params_.skin) near_wall_.push_back({std::uint32_t(i), w});
     }
 }

@@ -71,9 +71,30 @@ struct StepTimers {
   double total() const { return integrate + neighbours + pairs + reduce_walls; }
 };
 
+// Everything the next step depends on, beyond the parameters: what a checkpoint stores.
+struct SystemSnapshot {
+  State state;  // with the forces and torques of the last evaluation
+  std::vector<std::uint32_t> list_start, list_j;
+  std::vector<Vec3> list_xi;        // tangential history per list entry [m]
+  std::vector<double> list_energy;  // tangential spring energy per list entry [J]
+  std::vector<Vec3> x_at_build;     // positions at the last list build [m]
+  std::int64_t list_builds = 0;
+  std::vector<Vec3> wall_xi;        // 6 per particle [m]
+  std::vector<double> wall_energy;  // 6 per particle [J]
+  double E_diss = 0, W_coh = 0;     // accumulated dissipation and cohesion work [J]
+  std::int64_t steps = 0;
+  std::uint64_t touching = 0;
+  double max_overlap_ratio = 0;
+};
+
 class System {
  public:
   System(SolverParams params, State state);
+
+  // The state a checkpoint saves, and its restoration: a System made from the same parameters
+  // and snapshot.state, then restore(snapshot), steps on bit-identically to the original.
+  SystemSnapshot snapshot() const;
+  void restore(const SystemSnapshot& snap);
 
   // One velocity-Verlet step: half kick, drift, rebuild if needed, forces, half kick.
   void step();

@@ -43,6 +43,22 @@ class OutputObserver : public RunObserver {
     if (cfg_.views.empty()) cfg_.views = {"iso"};
   }
 
+  // The frames before the checkpoint stay in the series; later ones (and the frame written when
+  // the run stopped) are overwritten as the resumed run reaches them again.
+  void on_resume(const ResumePoint& r) override {
+    started_ = true;
+    std::vector<std::pair<double, std::string>> particles, contacts;
+    for (std::size_t k = 0; k < r.frame_times.size(); ++k) {
+      particles.emplace_back(r.frame_times[k], "frames/" + numbered("particles", int(k)) + ".vtp");
+      contacts.emplace_back(r.frame_times[k], "frames/" + numbered("contacts", int(k)) + ".vtp");
+    }
+    if (cfg_.frames || cfg_.contacts) ensure_directory(out_ / "frames");
+    if (cfg_.frames) particles_pvd_.reset(std::move(particles));
+    if (cfg_.contacts) contacts_pvd_.reset(std::move(contacts));
+    if (cfg_.snapshots) ensure_directory(out_ / "renders");
+    if (cfg_.plots) ensure_directory(out_ / "plots");
+  }
+
   void on_frame(const Snapshot& snap) override {
     const State& state = *snap.state;
     const std::vector<ContactRecord> no_contacts;

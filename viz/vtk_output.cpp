@@ -288,4 +288,9 @@ void PvdSeries::add(double time, const std::string& relative_file) {
   write_file_atomic(file_, xml(entries_));
 }
 
+void PvdSeries::reset(std::vector<std::pair<double, std::string>> entries) {
+  entries_ = std::move(entries);
+  write_file_atomic(file_, xml(entries_));
+}
+
 }  // namespace cohpack::viz

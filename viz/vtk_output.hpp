@@ -66,6 +66,8 @@ class PvdSeries {
   explicit PvdSeries(std::filesystem::path file) : file_(std::move(file)) {}
   // Append a frame (path relative to the .pvd's folder) and rewrite the file. Throws OutputError.
   void add(double time, const std::string& relative_file);
+  // Replace every entry (a resumed run keeps the frames before its checkpoint) and rewrite.
+  void reset(std::vector<std::pair<double, std::string>> entries);
   const std::filesystem::path& file() const { return file_; }
   const std::vector<std::pair<double, std::string>>& entries() const { return entries_; }
   // The XML text of a collection.
