@@ -1,47 +1,77 @@
 #include "sim/fileio.hpp"
 
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <cerrno>
 #include <cstring>
-#include <fstream>
+#include <sstream>
 #include <system_error>
-
-#include <unistd.h>
 
 namespace cohpack {
 
-void write_file_atomic(const std::filesystem::path& path,
-                       const std::function<void(std::ostream&)>& writer) {
-  std::string tmp_name(1, '.');
-  tmp_name += path.filename().string();
-  tmp_name += ".tmp";
-  tmp_name += std::to_string(getpid());
-  const std::filesystem::path tmp = path.parent_path() / tmp_name;
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) {
-      throw OutputError("cannot write " + path.string() + ": " + std::strerror(errno));
-    }
-    writer(out);
-    out.flush();
-    if (!out) {
-      const int err = errno;
-      out.close();
-      std::error_code ec;
-      std::filesystem::remove(tmp, ec);
-      throw OutputError("cannot write " + path.string() + ": " +
-                        (err ? std::strerror(err) : "write failed (disk full?)"));
-    }
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::filesystem::remove(tmp, ec);
-    throw OutputError("cannot write " + path.string() + ": " + ec.message());
-  }
+namespace {
+
+[[noreturn]] void fail(const std::filesystem::path& path, const std::string& why) {
+  throw OutputError("cannot write " + path.string() + ": " + why);
 }
 
+// The temporary beside `path`: same folder (so the rename stays on one file system), hidden, and
+// unique to the process.
+std::filesystem::path temp_beside(const std::filesystem::path& path) {
+  std::string name(1, '.');
+  name += path.filename().string();
+  name += ".tmp";
+  name += std::to_string(getpid());
+  return path.parent_path() / name;
+}
+
+// Removes the temporary unless the rename succeeded (also when the writer throws).
+struct TempGuard {
+  std::filesystem::path tmp;
+  bool keep = false;
+  ~TempGuard() {
+    if (keep) return;
+    std::error_code ec;
+    std::filesystem::remove(tmp, ec);
+  }
+};
+
+}  // namespace
+
 void write_file_atomic(const std::filesystem::path& path, const std::string& content) {
-  write_file_atomic(path, [&](std::ostream& out) { out << content; });
+  TempGuard guard{temp_beside(path)};
+  const int fd = ::open(guard.tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
+  if (fd < 0) fail(path, std::strerror(errno));
+  // POSIX write() rather than a stream, so that the reason of a failure (ENOSPC, EFBIG, EIO,
+  // EDQUOT) is the one reported.
+  const char* p = content.data();
+  std::size_t left = content.size();
+  while (left > 0) {
+    const ssize_t n = ::write(fd, p, left);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      const int err = n < 0 ? errno : ENOSPC;
+      ::close(fd);
+      fail(path, std::strerror(err));
+    }
+    p += n;
+    left -= std::size_t(n);
+  }
+  // close() reports delayed write errors on some file systems (NFS, quotas).
+  if (::close(fd) != 0) fail(path, std::strerror(errno));
+  std::error_code ec;
+  std::filesystem::rename(guard.tmp, path, ec);
+  if (ec) fail(path, ec.message());
+  guard.keep = true;
+}
+
+void write_file_atomic(const std::filesystem::path& path,
+                       const std::function<void(std::ostream&)>& writer) {
+  std::ostringstream out;
+  writer(out);
+  if (!out) fail(path, "the content could not be formatted");
+  write_file_atomic(path, std::move(out).str());
 }
 
 void ensure_directory(const std::filesystem::path& dir) {

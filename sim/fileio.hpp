@@ -20,8 +20,12 @@ class InputError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-// Write `path` atomically: the writer fills a stream for a temporary file which replaces `path`
-// only when complete. Throws OutputError naming the path.
+// Write `path` atomically: the content goes to a temporary beside it (.NAME.tmpPID), which is
+// renamed over `path` only once completely written, so `path` is always either its old content
+// or the whole new one, also when the disk is full, a file size limit is hit or the process is
+// killed (not synced to disk: a power loss can still lose the newest content). On failure the
+// temporary is removed and OutputError says "cannot write PATH: REASON" (e.g. "No space left
+// on device", "File too large"); a writer that throws leaves no temporary either.
 void write_file_atomic(const std::filesystem::path& path,
                        const std::function<void(std::ostream&)>& writer);
 void write_file_atomic(const std::filesystem::path& path, const std::string& content);
