@@ -1,12 +1,17 @@
 // The cohpack command line end to end: exit codes, messages, and that bad input writes nothing.
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <array>
+#include <cerrno>
+#include <csignal>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <string>
 
@@ -30,6 +35,43 @@ Result cohpack(const std::string& args) {
   std::array<char, 4096> buf;
   while (std::fgets(buf.data(), int(buf.size()), pipe)) out += buf.data();
   const int status = pclose(pipe);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+// cohpack with every file it writes limited to `bytes` (RLIMIT_FSIZE) and SIGXFSZ ignored, so
+// that a write past the limit fails with EFBIG as one on a full disk fails with ENOSPC. (Tests
+// run as root in CI, where mode bits do not stop writes; a tiny tmpfs needs mount privileges.)
+Result cohpack_file_limit(rlim_t bytes, const std::string& args) {
+  const std::string cmd = std::string(COHPACK_BINARY) + " " + args;
+  int fds[2];
+  REQUIRE(pipe(fds) == 0);
+  const pid_t pid = fork();
+  REQUIRE(pid >= 0);
+  if (pid == 0) {
+    dup2(fds[1], 1);
+    dup2(fds[1], 2);
+    close(fds[0]);
+    close(fds[1]);
+    rlimit lim;
+    getrlimit(RLIMIT_FSIZE, &lim);
+    lim.rlim_cur = bytes;
+    if (setrlimit(RLIMIT_FSIZE, &lim) != 0) _exit(126);
+    std::signal(SIGXFSZ, SIG_IGN);  // an ignored signal stays ignored across exec
+    execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  close(fds[1]);
+  std::string out;
+  std::array<char, 4096> buf;
+  for (ssize_t n; (n = read(fds[0], buf.data(), buf.size())) != 0;) {
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) break;
+    out.append(buf.data(), std::size_t(n));
+  }
+  close(fds[0]);
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
   return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
 }
 
@@ -90,6 +132,14 @@ std::string slurp(const fs::path& p) {
   std::stringstream s;
   s << in.rdbuf();
   return s.str();
+}
+
+// Every regular file under `dir` (path relative to it) with its content.
+std::map<std::string, std::string> files_under(const fs::path& dir) {
+  std::map<std::string, std::string> files;
+  for (const auto& e : fs::recursive_directory_iterator(dir))
+    if (e.is_regular_file()) files[fs::relative(e.path(), dir).string()] = slurp(e.path());
+  return files;
 }
 
 }  // namespace
@@ -252,6 +302,77 @@ TEST_CASE("cli: an output path that cannot be created exits 4", "[cli]") {
   INFO(r.output);
   CHECK(r.code == 4);
   CHECK(r.output.find("a_file") != std::string::npos);
+}
+
+TEST_CASE("cli: a full disk exits 4, names the file and leaves the earlier results intact",
+          "[cli]") {
+  const fs::path d = temp_dir("full_disk");
+  const fs::path scene = write(d, "tiny.toml", tiny_scene());
+  const fs::path out = d / "out";
+  // Two runs into the same folder: a successful one, then one with another seed (so that every
+  // file it manages to write differs) whose writes fail past a file size limit.
+  std::string opts = " --set run.t_end=4e-4 --out " + out.string();
+  std::string failing;                 // the file whose write fails (relative to out)
+  std::vector<std::string> before_it;  // the files written before it, all smaller
+  std::vector<std::string> after_it;   // earlier results the failing run never reaches
+  SECTION("at the final state, after the whole run") {
+    opts +=
+        " --set output.frames=false --set output.contacts=false"
+        " --set output.snapshots=false --set output.plots=false";
+    failing = "final_state.csv";
+    before_it = {"scene.toml", "timeseries.csv", "log.txt"};
+    after_it = {"summary.json", "analysis/rdf.csv", "analysis/coordination.csv"};
+  }
+  SECTION("at the first particle frame (a VTK file)") {
+    failing = "frames/particles_000000.vtp";
+    before_it = {"scene.toml", "box.vtp", "open_in_paraview.py"};
+    after_it = {"summary.json",
+                "final_state.csv",
+                "frames/particles_000001.vtp",
+                "frames/contacts_000000.vtp",
+                "renders/final.png",
+                "plots/rdf.png",
+                "analysis/rdf.csv"};
+  }
+  const Result first = cohpack("run " + scene.string() + opts);
+  INFO(first.output);
+  REQUIRE(first.code == 0);
+  const auto before = files_under(out);
+  // The limit: halfway between the largest file written before the failing one and that one.
+  std::size_t largest_before = 0;
+  for (const std::string& f : before_it) {
+    REQUIRE(before.count(f));
+    largest_before = std::max(largest_before, before.at(f).size());
+  }
+  REQUIRE(before.count(failing));
+  const std::size_t target = before.at(failing).size();
+  REQUIRE(largest_before * 5 < target * 4);
+  const rlim_t limit = (largest_before + target) / 2;
+
+  const Result r = cohpack_file_limit(limit, "run " + scene.string() + " --set run.seed=4" + opts);
+  INFO("limit " << limit << " bytes; output:\n" << r.output);
+  CHECK(r.code == 4);
+  CHECK(r.output.find("error: cannot write " + (out / failing).string() + ": " +
+                      std::strerror(EFBIG)) != std::string::npos);
+  const auto after = files_under(out);
+  // No earlier file is lost, the failed one keeps its earlier content, no temporary is left.
+  for (const auto& entry : before) {
+    const std::string& name = entry.first;
+    INFO(name);
+    CHECK(after.count(name) == 1);
+  }
+  CHECK(after.at(failing) == before.at(failing));
+  for (const std::string& f : after_it) {
+    INFO(f);
+    REQUIRE(before.count(f));
+    CHECK(after.at(f) == before.at(f));
+  }
+  CHECK(after.at("scene.toml") != before.at("scene.toml"));  // the new run did start
+  for (const auto& [name, content] : after) {
+    INFO(name);
+    CHECK(fs::path(name).filename().string().front() != '.');
+  }
+  CHECK(after.size() == before.size());
 }
 
 TEST_CASE("cli: analyze recomputes a run's analysis from its final state", "[cli]") {
