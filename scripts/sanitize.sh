@@ -10,12 +10,17 @@
 # Environment:
 #   COHPACK_SANITIZE_CXX      compiler (default g++, the project's compiler; clang++ works too)
 #   COHPACK_JOBS              build and ctest parallelism (default 2)
-#   COHPACK_SANITIZE_EXCLUDE  ctest -E regex of tests to leave out (default: none, every test runs:
-#                             the whole suite takes ~3 min under the sanitizers on 2 cores)
+#   COHPACK_SANITIZE_EXCLUDE  ctest -E regex of tests to leave out (default: none, every test runs;
+#                             CI runs them all too: the build takes ~10 min and the whole suite
+#                             ~5 min under the sanitizers on 2 cores, the three slowest being the
+#                             energy-balance tests and the elastic gas, 1-2 min each)
 #   COHPACK_SANITIZE_VIZ      OFF to skip building and running the viz tests (cohpack_viz_tests,
 #                             "viz/..."); cohpack_viz itself is always built (the CLI links it)
 #                             and the CLI tests run it, renders included.
 #   COHPACK_SANITIZE_TIMEOUT  per-test time limit in s (default 900)
+#
+# Needs only what scripts/setup.sh installs (g++ brings libasan/libubsan; it is run first) and
+# builds into its own folder, so build/ is left alone. Part of CI (.ci/run).
 #
 # Known and suppressed: LeakSanitizer reports ~0.5 KB per process allocated inside libOSMesa
 # (from OSMesaMakeCurrent) that Mesa keeps after OSMesaDestroyContext (viz/offscreen.cpp does
@@ -23,6 +28,7 @@
 # memory errors; the scene parser, toml++ included, is covered by scripts/fuzz.sh.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+bash scripts/setup.sh
 
 build="${COHPACK_ASAN_BUILD:-build-asan}"
 cxx="${COHPACK_SANITIZE_CXX:-g++}"
