@@ -17,6 +17,7 @@
 #include "sim/fileio.hpp"
 #include "sim/run.hpp"
 #include "sim/state_io.hpp"
+#include "sim/sweep.hpp"
 #include "viz/viz.hpp"
 
 namespace {
@@ -386,6 +387,66 @@ int cmd_analyze(const std::string& state, bool json, const std::string& box_arg,
 
 }  // namespace
 
+namespace {
+
+// `cohpack sweep SCENES... [--jobs N] [--threads-per-job M] [--runs DIR] [--slurm FILE]`.
+struct SweepRequest {
+  std::vector<std::string> inputs;  // scene folders and files
+  int jobs = 1, threads_per_job = 1;
+  std::string runs;   // empty: each scene's own output folder (out/<run.name>)
+  std::string slurm;  // non-empty: write the Slurm job-array script here instead of running
+  std::string time_limit = "24:00:00";
+  double report_every = 30;
+};
+
+CLI::App* add_sweep_command(CLI::App& app, SweepRequest& req) {
+  CLI::App* cmd = app.add_subcommand(
+      "sweep", "run every scene of a campaign, skipping finished runs and resuming stopped ones");
+  cmd->add_option("scenes", req.inputs, "scene folders (every *.toml inside) and scene files")
+      ->required();
+  cmd->add_option("--jobs,-j", req.jobs, "runs at a time (default 1)")->check(CLI::Range(1, 256));
+  cmd->add_option("--threads-per-job", req.threads_per_job, "solver threads of each run")
+      ->check(CLI::Range(1, 1024));
+  cmd->add_option("--runs", req.runs, "put the runs in DIR/<run.name> (default: out/<run.name>)");
+  cmd->add_option("--slurm", req.slurm,
+                  "write a Slurm job-array script (one task per scene) to this file; run nothing");
+  cmd->add_option("--time", req.time_limit, "Slurm time limit per task (default 24:00:00)");
+  cmd->add_option("--report-every", req.report_every, "seconds between progress lines")
+      ->check(CLI::PositiveNumber);
+  return cmd;
+}
+
+int cmd_sweep(const SweepRequest& req) {
+  const std::vector<std::filesystem::path> inputs(req.inputs.begin(), req.inputs.end());
+  const std::vector<sweep::Job> jobs = sweep::plan(inputs, req.runs);
+  const std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe");
+  if (!req.slurm.empty()) {
+    const std::filesystem::path runs =
+        req.runs.empty() ? std::filesystem::path() : std::filesystem::absolute(req.runs);
+    write_file_atomic(req.slurm, sweep::slurm_script(jobs, self, std::filesystem::current_path(),
+                                                     runs, req.threads_per_job, req.time_limit));
+    std::cout << "wrote " << req.slurm << ": " << jobs.size()
+              << " array tasks; submit with: sbatch " << req.slurm << "\n";
+    return kOk;
+  }
+  sweep::Options opt;
+  opt.binary = self;
+  opt.jobs = req.jobs;
+  opt.threads_per_job = req.threads_per_job;
+  opt.report_every = req.report_every;
+  opt.interrupt = &g_interrupt;
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  const sweep::Outcome o = sweep::run(jobs, opt, std::cout);
+  std::cout << "sweep: " << o.skipped + o.finished << "/" << jobs.size() << " finished ("
+            << o.finished << " now), " << o.interrupted << " interrupted, " << o.failed << " failed"
+            << std::endl;
+  if (o.interrupted > 0 || g_interrupt.load()) return kInterrupted;
+  return o.failed > 0 ? kNumerical : kOk;
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
   CLI::App app{"cohpack: DEM packing of cohesive micro-sized particles"};
   app.require_subcommand(1);
@@ -449,6 +510,9 @@ int main(int argc, char** argv) {
   analyze->add_option("--out,-o", out_dir, "also write the CSVs and analysis.json here");
 
 
+  SweepRequest sweep_req;
+  CLI::App* sweep_cmd = add_sweep_command(app, sweep_req);
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -462,6 +526,7 @@ int main(int argc, char** argv) {
         throw InputError("run: give a scene file, or --resume OUTDIR");
       return cmd_run(run_req);
     }
+    if (*sweep_cmd) return cmd_sweep(sweep_req);
     if (*check) return cmd_check(scene_file, sets, allow_large_dt);
     if (*analyze) return cmd_analyze(state_file, as_json, box_arg, density, out_dir);
     if (*render) {

@@ -9,6 +9,7 @@ add_library(cohpack_sim STATIC
   rng.cpp
   insertion.cpp
   checkpoint.cpp
+  sweep.cpp
   neighbour_list.cpp
   system.cpp
   run.cpp

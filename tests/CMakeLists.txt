@@ -6,5 +6,7 @@ target_compile_definitions(cohpack_tests PRIVATE
   COHPACK_BINARY="$<TARGET_FILE:cohpack>")
 add_dependencies(cohpack_tests cohpack)
 include(Catch)
-catch_discover_tests(cohpack_tests WORKING_DIRECTORY ${PROJECT_BINARY_DIR})
+# Passive waiting: on a shared CI machine, spinning OpenMP threads make the 2-thread tests 10x slower.
+catch_discover_tests(cohpack_tests WORKING_DIRECTORY ${PROJECT_BINARY_DIR}
+  PROPERTIES ENVIRONMENT "OMP_WAIT_POLICY=passive")
 add_subdirectory(viz)

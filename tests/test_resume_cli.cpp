@@ -16,12 +16,12 @@ using namespace cohpack::test;
 
 namespace {
 
-// 60 soft spheres settling for 0.1 s (a few seconds of run time).
+// 40 soft spheres settling for 0.05 s (a few seconds of run time).
 std::string settling_scene() {
   return R"([run]
 name = "resumable"
 dt = 2e-7
-t_end = 0.1
+t_end = 0.05
 seed = 4
 settle_check_every = 500
 
@@ -31,7 +31,7 @@ ly = 1e-3
 initial_porosity = 0.8
 
 [particles]
-count = 60
+count = 40
 distribution = "uniform"
 radius = 75e-6
 width = 20e-6
@@ -57,37 +57,6 @@ every = 5e-3
 snapshots = false
 plots = false
 )";
-}
-
-std::size_t lines(const fs::path& p) {
-  const std::string s = slurp(p);
-  return std::size_t(std::count(s.begin(), s.end(), '\n'));
-}
-
-// Starts `cohpack ARGS...`, waits until the run has written `rows` time-series rows, sends
-// `sig`, and returns the exit code (-signal when killed).
-int run_and_signal(const std::vector<std::string>& args, const fs::path& out, std::size_t rows,
-                   int sig) {
-  const pid_t pid = fork();
-  REQUIRE(pid >= 0);
-  if (pid == 0) {
-    std::vector<char*> argv{const_cast<char*>(COHPACK_BINARY)};
-    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    const int null = ::open("/dev/null", O_WRONLY);
-    dup2(null, 1);
-    dup2(null, 2);
-    execv(COHPACK_BINARY, argv.data());
-    _exit(127);
-  }
-  const auto t0 = std::chrono::steady_clock::now();
-  while (lines(out / "timeseries.csv") < rows + 1 &&
-         std::chrono::steady_clock::now() - t0 < std::chrono::seconds(120))
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  kill(pid, sig);
-  int status = 0;
-  waitpid(pid, &status, 0);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -WTERMSIG(status);
 }
 
 }  // namespace

@@ -1,0 +1,128 @@
+// `cohpack sweep`: skips finished runs, resumes interrupted ones, runs the rest; its Slurm script.
+#include <signal.h>
+
+#include <regex>
+#include <set>
+
+#include "tests/cli_helpers.hpp"
+
+using namespace cohpack::test;
+
+namespace {
+
+std::string scene(const std::string& name, int seed, double t_end) {
+  return R"([run]
+name = ")" +
+         name + R"("
+dt = 2e-7
+t_end = )" +
+         std::to_string(t_end) +
+         R"(
+seed = )" +
+         std::to_string(seed) +
+         R"(
+settle_check_every = 500
+
+[box]
+lx = 1e-3
+ly = 1e-3
+initial_porosity = 0.8
+
+[particles]
+count = 40
+distribution = "mono"
+radius = 75e-6
+
+[material]
+density = 7870
+youngs_modulus = 2e9
+poisson_ratio = 0.29
+restitution = 0.75
+friction = 0.42
+rolling_friction = 2e-4
+
+[contact]
+model = "hooke"
+cohesion = "sjkr"
+cohesion_energy_density = 0.28
+rolling = "cdt"
+
+[output]
+every = 0.01
+snapshots = false
+plots = false
+)";
+}
+
+}  // namespace
+
+TEST_CASE("cli: sweep skips finished runs, resumes interrupted ones, runs new ones",
+          "[cli][sweep]") {
+  const fs::path d = temp_dir("sweep");
+  fs::create_directories(d / "scenes");
+  write(d / "scenes", "a.toml", scene("sw-a", 1, 0.01));
+  write(d / "scenes", "b.toml", scene("sw-b", 2, 0.06));
+  write(d / "scenes", "c.toml", scene("sw-c", 3, 0.01));
+  write(d / "scenes", "notes.txt", "not a scene");
+  const fs::path runs = d / "runs";
+  // The reference for b, uninterrupted.
+  REQUIRE(
+      run_cohpack("run " + (d / "scenes" / "b.toml").string() + " --out " + (d / "ref-b").string())
+          .code == 0);
+  // a finished before the sweep; b interrupted; c never started.
+  REQUIRE(run_cohpack("sweep " + (d / "scenes" / "a.toml").string() + " --runs " + runs.string())
+              .code == 0);
+  const std::string summary_a = slurp(runs / "sw-a" / "summary.json");
+  REQUIRE(
+      run_and_signal({"run", (d / "scenes" / "b.toml").string(), "--out", (runs / "sw-b").string()},
+                     runs / "sw-b", 20, SIGINT) == 130);
+
+  const Result r =
+      run_cohpack("sweep " + (d / "scenes").string() + " --jobs 2 --runs " + runs.string());
+  INFO(r.output);
+  REQUIRE(r.code == 0);
+  CHECK(r.output.find("3 scenes: 1 finished, 2 to run (1 resumed") != std::string::npos);
+  CHECK(r.output.find("start sw-a") == std::string::npos);
+  CHECK(slurp(runs / "sw-a" / "summary.json") == summary_a);
+  CHECK(slurp(runs / "sw-b" / "console.txt").find("resumed at step") != std::string::npos);
+  CHECK(slurp(runs / "sw-b" / "final_state.csv") == slurp(d / "ref-b" / "final_state.csv"));
+  CHECK(slurp(runs / "sw-c" / "summary.json").find("\"t_end\"") != std::string::npos);
+  CHECK(r.output.find("3/3 finished (2 now)") != std::string::npos);
+
+  // Nothing left to do; two scenes that would share a folder are refused before anything runs.
+  CHECK(run_cohpack("sweep " + (d / "scenes").string() + " --runs " + runs.string()).code == 0);
+  fs::create_directories(d / "dup");
+  write(d / "dup", "x.toml", scene("same", 1, 0.01));
+  write(d / "dup", "y.toml", scene("same", 2, 0.01));
+  const Result dup = run_cohpack("sweep " + (d / "dup").string());
+  CHECK(dup.code == 2);
+  CHECK(dup.output.find("run.name = \"same\"") != std::string::npos);
+  CHECK_FALSE(fs::exists(d / "dup" / "out"));
+  CHECK(run_cohpack("sweep " + (d / "nowhere").string()).code == 2);
+}
+
+TEST_CASE("cli: sweep --slurm writes valid bash naming every scene once", "[cli][sweep]") {
+  const fs::path d = temp_dir("slurm");
+  const fs::path scenes = fs::path(COHPACK_SOURCE_DIR) / "scenes" / "paper";
+  const Result r = run_cohpack("sweep " + scenes.string() + " --slurm " + (d / "job.sh").string() +
+                               " --threads-per-job 2");
+  INFO(r.output);
+  REQUIRE(r.code == 0);
+  CHECK(run_cohpack("--version").code == 0);
+  REQUIRE(std::system(("bash -n " + (d / "job.sh").string()).c_str()) == 0);
+  const std::string text = slurp(d / "job.sh");
+  std::multiset<std::string> named;
+  const std::regex line("\\n  '([^']+\\.toml)'");
+  for (auto it = std::sregex_iterator(text.begin(), text.end(), line); it != std::sregex_iterator();
+       ++it)
+    named.insert((*it)[1]);
+  std::set<std::string> expected;
+  for (const auto& e : fs::directory_iterator(scenes))
+    if (e.path().extension() == ".toml") expected.insert(fs::absolute(e.path()).string());
+  REQUIRE(expected.size() == 60);
+  CHECK(named.size() == 60);
+  CHECK(std::set<std::string>(named.begin(), named.end()) == expected);
+  CHECK(text.find("#SBATCH --array=0-59\n") != std::string::npos);
+  CHECK(text.find("#SBATCH --cpus-per-task=2\n") != std::string::npos);
+  CHECK(text.find("--requeue") != std::string::npos);
+}
