@@ -3,11 +3,26 @@
 #   radius 75, 85, 100, 110, 120 um  x  mono / uniform / gaussian  x  hertz / hooke  x  coh / nocoh.
 # File name and run.name: <model>-<coh|nocoh>-<dist>-R<3-digit um>, e.g. hertz-coh-gaussian-R075.
 # Values: Table 1 and the text of shared/paper/cohesive-packing-paper.md; the model families as in
-# shared/physics/contact-models.md. Usage: scripts/make-paper-scenes.sh [output-folder]
+# shared/physics/contact-models.md.
+# Usage: scripts/make-paper-scenes.sh [--small] [output-folder]
+#   --small: the scaled-down campaign (scenes/paper-small/): the same 60 cases and laws with 500
+#   particles in a 2 mm x 2 mm box (the paper's 125 particles per mm^2 of floor), t_end 0.06 s,
+#   settle_speed 1e-6 m/s, run names small-<case>.
 set -euo pipefail
 
 repo_root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-out_dir="${1:-${repo_root}/scenes/paper}"
+small=0
+if [[ "${1:-}" == --small ]]; then
+  small=1
+  shift
+fi
+if ((small)); then
+  out_dir="${1:-${repo_root}/scenes/paper-small}"
+  prefix="small-" count_n=500 side=0.002 side_mm=2 t_end=0.06 settle=1e-6 every=2e-3
+else
+  out_dir="${1:-${repo_root}/scenes/paper}"
+  prefix="" count_n=4500 side=0.006 side_mm=6 t_end=0.2 settle=1e-8 every=1e-3
+fi
 mkdir -p "${out_dir}"
 
 radii_um=(75 85 100 110 120)
@@ -36,15 +51,19 @@ for model in "${models[@]}"; do
     for dist in "${dists[@]}"; do
       for r in "${radii_um[@]}"; do
         r3="$(printf '%03d' "${r}")"
-        name="${model}-${coh}-${dist}-R${r3}"
+        name="${prefix}${model}-${coh}-${dist}-R${r3}"
         file="${out_dir}/${name}.toml"
         if [[ "${coh}" == coh ]]; then coh_title="with cohesion"; else coh_title="without cohesion"; fi
 
         {
           echo "# Paper scenario: $(model_title "${model}") model ${coh_title},"
           echo "# $(dist_title "${dist}"), mean particle radius ${r} um (diameter $((2 * r)) um)."
-          echo "# 4500 iron particles settling under gravity in a closed 6 mm x 6 mm box (initial"
-          echo "# porosity 0.75) until the mean speed is below 1e-8 m/s or t = 0.2 s; Table 1 values."
+          echo "# ${count_n} iron particles settling under gravity in a closed ${side_mm} mm x ${side_mm} mm box (initial"
+          echo "# porosity 0.75) until the mean speed is below ${settle} m/s or t = ${t_end} s; Table 1 values."
+          if ((small)); then
+            echo "# Scaled-down campaign: the paper's case with 500 of its 4500 particles, the same"
+            echo "# particles per floor area (2 mm x 2 mm box) and laws; t_end and settle_speed eased."
+          fi
           case "${dist}" in
             uniform)
               echo "# Size distribution: width is the full range of the RADIUS, 20 um (R - 10 um to"
@@ -80,17 +99,17 @@ for model in "${models[@]}"; do
           echo "[run]"
           echo "name = \"${name}\""
           echo "dt = 1e-8"
-          echo "t_end = 0.2"
-          echo "settle_speed = 1e-8"
+          echo "t_end = ${t_end}"
+          echo "settle_speed = ${settle}"
           echo "seed = 1"
           echo
           echo "[box]"
-          echo "lx = 0.006"
-          echo "ly = 0.006"
+          echo "lx = ${side}"
+          echo "ly = ${side}"
           echo "initial_porosity = 0.75"
           echo
           echo "[particles]"
-          echo "count = 4500"
+          echo "count = ${count_n}"
           echo "distribution = \"${dist}\""
           echo "radius = ${r}e-6"
           case "${dist}" in
@@ -140,7 +159,7 @@ for model in "${models[@]}"; do
           echo "g = [0.0, 0.0, -9.81]"
           echo
           echo "[output]"
-          echo "every = 1e-3"
+          echo "every = ${every}"
         } >"${file}"
         count=$((count + 1))
       done
