@@ -455,6 +455,12 @@ TEST_CASE("cli: the blow-up guard stops a run that goes wrong, with exit 3", "[c
     CHECK(fs::exists(d / "o1" / "particles.pvd"));
     const auto summary = nlohmann::json::parse(slurp(d / "o1" / "summary.json"));
     CHECK(summary["run"]["stop_reason"] == "failed");
+    // A checkpoint of the failed state is kept for inspection, and is not resumable.
+    CHECK(r.output.find("checkpoint (failed) written") != std::string::npos);
+    REQUIRE(fs::exists(d / "o1" / "checkpoint.bin"));
+    const Result resume = cohpack("run --resume " + (d / "o1").string());
+    CHECK(resume.code == 2);
+    CHECK(resume.output.find("for inspection, not for resuming") != std::string::npos);
     // The same collision with the guard raised runs to the end.
     const Result ok = cohpack("run " + scene.string() + " --set run.max_overlap=0.9 --out " +
                               (d / "o2").string());
