@@ -17,6 +17,7 @@
 #include <vtkPen.h>
 #include <vtkPlot.h>
 #include <vtkPlotBar.h>
+#include <vtkPlotPoints.h>
 #include <vtkRenderer.h>
 #include <vtkStringArray.h>
 #include <vtkTable.h>
@@ -49,6 +50,13 @@ std::pair<double, std::string> scaled_unit(double max_abs, const std::string& un
   return {1e-15, "f" + unit};
 }
 
+std::array<double, 3> palette_color(std::size_t index) {
+  static const std::array<double, 3> colors[] = {{0.20, 0.35, 0.65}, {0.85, 0.37, 0.0},
+                                                 {0.0, 0.55, 0.35},  {0.6, 0.2, 0.6},
+                                                 {0.75, 0.1, 0.15},  {0.45, 0.45, 0.45}};
+  return colors[index % (sizeof colors / sizeof colors[0])];
+}
+
 vtkSmartPointer<vtkImageData> plot_image(const PlotSpec& spec) {
   OffscreenContext ctx(spec.width, spec.height);
   const double font_scale =
@@ -68,8 +76,6 @@ vtkSmartPointer<vtkImageData> plot_image(const PlotSpec& spec) {
   double x_min = 0, x_max = 0;
   bool first = true;
   bool any_legend = false;
-  static const double colors[][3] = {
-      {0.20, 0.35, 0.65}, {0.85, 0.37, 0.0}, {0.0, 0.55, 0.35}, {0.6, 0.2, 0.6}};
   for (std::size_t k = 0; k < spec.series.size(); ++k) {
     const PlotSeries& s = spec.series[k];
     const std::size_t n = std::min(s.x.size(), s.y.size());
@@ -90,8 +96,12 @@ vtkSmartPointer<vtkImageData> plot_image(const PlotSpec& spec) {
     }
     table->AddColumn(xs);
     table->AddColumn(ys);
-    const double* c = colors[k % 4];
-    vtkPlot* plot = chart->AddPlot(s.bars ? vtkChart::BAR : vtkChart::LINE);
+    const std::array<double, 3> c = s.color ? *s.color : palette_color(k);
+    // A single point cannot make a line: draw it as a marker.
+    const bool single = !s.bars && n < 2;
+    vtkPlot* plot = chart->AddPlot(s.bars   ? vtkChart::BAR
+                                   : single ? vtkChart::POINTS
+                                            : vtkChart::LINE);
     plot->SetInputData(table, 0, 1);
     plot->SetLabel(s.label);
     if (s.bars) {
@@ -103,12 +113,22 @@ vtkSmartPointer<vtkImageData> plot_image(const PlotSpec& spec) {
     } else {
       plot->SetColor(c[0], c[1], c[2]);
       plot->SetWidth(float(2.5 * font_scale));
+      if (s.dashed) plot->GetPen()->SetLineType(vtkPen::DASH_LINE);
+      if (s.markers || single) {
+        auto* points = vtkPlotPoints::SafeDownCast(plot);
+        if (points) {
+          points->SetMarkerStyle(vtkPlotPoints::CIRCLE);
+          points->SetMarkerSize(float(9 * font_scale));
+        }
+      }
     }
     any_legend = any_legend || !s.label.empty();
   }
   chart->SetShowLegend(any_legend && spec.series.size() > 1);
-  if (chart->GetShowLegend())
+  if (chart->GetShowLegend()) {
     style_text(chart->GetLegend()->GetLabelProperties(), int(16 * font_scale));
+    if (spec.legend_bottom) chart->GetLegend()->SetVerticalAlignment(vtkChartLegend::BOTTOM);
+  }
 
   vtkAxis* ax = chart->GetAxis(vtkAxis::BOTTOM);
   vtkAxis* ay = chart->GetAxis(vtkAxis::LEFT);
@@ -119,8 +139,13 @@ vtkSmartPointer<vtkImageData> plot_image(const PlotSpec& spec) {
     style_text(a->GetLabelProperties(), int(17 * font_scale), false);
     a->GetGridPen()->SetColor(225, 225, 225);
   }
+  if (spec.x_range) {
+    x_min = spec.x_range->first;
+    x_max = spec.x_range->second;
+    first = false;
+  }
   if (!first) {
-    if (spec.x_from_zero) x_min = std::min(x_min, 0.0);
+    if (spec.x_from_zero && !spec.x_range) x_min = std::min(x_min, 0.0);
     if (!(x_max > x_min)) x_max = x_min + 1;
     ax->SetBehavior(vtkAxis::FIXED);
     ax->SetRange(x_min, x_max);
@@ -135,13 +160,25 @@ vtkSmartPointer<vtkImageData> plot_image(const PlotSpec& spec) {
       ax->SetCustomTickPositions(ticks, labels);
     }
   }
-  // y from 0 to a little above the highest value.
-  double y_max = 0;
+  // y from 0 (or from a little below the lowest value) to a little above the highest value.
+  double y_max = 0, y_lo = 0, y_hi = 0;
+  bool any_y = false;
   for (const PlotSeries& s : spec.series)
     for (double y : s.y)
-      if (std::isfinite(y)) y_max = std::max(y_max, y);
+      if (std::isfinite(y)) {
+        y_max = std::max(y_max, y);
+        y_lo = any_y ? std::min(y_lo, y) : y;
+        y_hi = any_y ? std::max(y_hi, y) : y;
+        any_y = true;
+      }
   ay->SetBehavior(vtkAxis::FIXED);
-  ay->SetRange(0, y_max > 0 ? 1.08 * y_max : 1.0);
+  if (spec.y_from_zero || !any_y) {
+    ay->SetRange(0, y_max > 0 ? 1.08 * y_max : 1.0);
+  } else {
+    double margin = 0.08 * (y_hi - y_lo);
+    if (!(margin > 0)) margin = y_hi != 0 ? 0.05 * std::abs(y_hi) : 1.0;
+    ay->SetRange(y_lo - margin, y_hi + margin);
+  }
 
   vtkSmartPointer<vtkImageData> image = ctx.capture();
   view->GetScene()->ClearItems();

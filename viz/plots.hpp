@@ -2,8 +2,11 @@
 // Plots of a run (VTK charts rendered headless through OSMesa): RDF g(r), the distribution of
 // the per-particle net contact force, the coordination-number histogram; PNG plus the data as
 // CSV (written by sim/analysis) beside each.
+#include <array>
 #include <filesystem>
+#include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <vtkSmartPointer.h>
@@ -19,6 +22,11 @@ struct PlotSeries {
   std::vector<double> x, y;
   bool bars = false;     // a histogram: bars centred on x, bar_width wide (x units)
   double bar_width = 1;  // [x units]
+  // An explicit RGB colour in [0, 1] (default: the palette by series index); lines only: a
+  // dashed line, circles at the points.
+  std::optional<std::array<double, 3>> color;
+  bool dashed = false;
+  bool markers = false;
 };
 
 struct PlotSpec {
@@ -26,9 +34,15 @@ struct PlotSpec {
   std::vector<PlotSeries> series;
   int width = 1000, height = 700;  // [px]
   bool x_from_zero = true;         // x axis starts at 0
+  bool y_from_zero = true;         // y axis starts at 0; false: fitted to the data, with margins
+  std::optional<std::pair<double, double>> x_range;  // a fixed x range (overrides x_from_zero)
+  bool legend_bottom = false;      // the legend in the lower right corner (default: upper right)
   bool integer_x_ticks = false;    // ticks (and labels) at the integers only
   std::string note;                // small text under the title (e.g. N, definitions)
 };
+
+// The colours of the series without an explicit one, by index (cycling).
+std::array<double, 3> palette_color(std::size_t index);
 
 // Render a chart. Throws OutputError when OSMesa fails.
 vtkSmartPointer<vtkImageData> plot_image(const PlotSpec& spec);
