@@ -46,6 +46,7 @@ add_library(cohpack_viz STATIC
   paraview_script.cpp
   output_observer.cpp
   frame_reader.cpp
+  report_figures.cpp
 )
 target_include_directories(cohpack_viz PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_features(cohpack_viz PUBLIC cxx_std_20)  # std::span in the headers
