@@ -15,9 +15,11 @@
 #include "sim/check.hpp"
 #include "sim/checkpoint.hpp"
 #include "sim/fileio.hpp"
+#include "sim/report.hpp"
 #include "sim/run.hpp"
 #include "sim/state_io.hpp"
 #include "sim/sweep.hpp"
+#include "viz/report_figures.hpp"
 #include "viz/viz.hpp"
 
 namespace {
@@ -387,6 +389,53 @@ int cmd_analyze(const std::string& state, bool json, const std::string& box_arg,
 
 }  // namespace
 
+// `cohpack report SCENES... [--runs DIR] -o REPORT_DIR [--paper-tables CSV]`: the paper's
+// Tables 2-7 and Figures 5-14 from a campaign's finished runs (sim/report, viz/report_figures).
+namespace {
+
+struct ReportRequest {
+  std::vector<std::string> scenes;  // scene folders and files
+  std::string runs;                 // empty: each scene's output folder
+  std::string out;
+  std::string paper_tables;  // empty: the built-in data/paper/paper-tables.csv
+};
+
+CLI::App* add_report_command(CLI::App& app, ReportRequest& req) {
+  CLI::App* cmd = app.add_subcommand(
+      "report", "compare a campaign's finished runs with the paper: REPORT.md, results.csv");
+  cmd->add_option("scenes", req.scenes, "the campaign's scene folders or files (scenes/paper/)")
+      ->required();
+  cmd->add_option("--runs", req.runs,
+                  "folder holding the runs as <run.name>/ (default: each scene's output folder, "
+                  "out/<run.name>)");
+  cmd->add_option("-o,--out", req.out, "report folder (REPORT.md, results.csv, figures/)")
+      ->required();
+  cmd->add_option("--paper-tables", req.paper_tables,
+                  "the paper's numbers as CSV (default: data/paper/paper-tables.csv, built in)");
+  return cmd;
+}
+
+int cmd_report(const ReportRequest& req) {
+  const report::PaperTables paper = req.paper_tables.empty()
+                                        ? report::builtin_paper_tables()
+                                        : report::load_paper_tables(req.paper_tables);
+  const std::vector<std::filesystem::path> inputs(req.scenes.begin(), req.scenes.end());
+  const report::Campaign camp = report::collect(inputs, req.runs, paper);
+  const std::filesystem::path out(req.out);
+  ensure_directory(out);
+  report::write_results_csv(camp, out / "results.csv");
+  const std::vector<report::FigurePlan> figures = report::figure_plans(camp);
+  viz::write_report_figures(figures, out);
+  write_file_atomic(out / "REPORT.md", report::markdown(camp, figures));
+  std::cout << "report: " << camp.finished_count() << " of " << camp.cases.size()
+            << " cases finished" << (camp.complete() ? "" : " (a PARTIAL report)") << " -> "
+            << (out / "REPORT.md").string() << ", " << (out / "results.csv").string() << ", "
+            << figures.size() << " figures in " << (out / "figures").string() << "\n";
+  return kOk;
+}
+
+}  // namespace
+
 namespace {
 
 // `cohpack sweep SCENES... [--jobs N] [--threads-per-job M] [--runs DIR] [--slurm FILE]`.
@@ -509,6 +558,8 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   analyze->add_option("--out,-o", out_dir, "also write the CSVs and analysis.json here");
 
+  ReportRequest report_req;
+  CLI::App* report_cmd = add_report_command(app, report_req);
 
   SweepRequest sweep_req;
   CLI::App* sweep_cmd = add_sweep_command(app, sweep_req);
@@ -526,6 +577,7 @@ int main(int argc, char** argv) {
         throw InputError("run: give a scene file, or --resume OUTDIR");
       return cmd_run(run_req);
     }
+    if (*report_cmd) return cmd_report(report_req);
     if (*sweep_cmd) return cmd_sweep(sweep_req);
     if (*check) return cmd_check(scene_file, sets, allow_large_dt);
     if (*analyze) return cmd_analyze(state_file, as_json, box_arg, density, out_dir);
