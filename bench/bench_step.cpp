@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstring>
+#include <ctime>
 #include <optional>
 #include <string>
 #include <vector>
@@ -92,19 +93,24 @@ int main(int argc, char** argv) {
         System sys(solver_params(scene, bed.box), bed.state);
         const StepTimers before = sys.timers();
         const auto t0 = std::chrono::steady_clock::now();
+        const std::clock_t c0 = std::clock();
         for (long k = 0; k < steps; ++k) sys.step();
         const double wall =
             std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        // CPU time of the whole process (all threads): on a loaded machine the 1-thread figure
+        // per CPU second is steadier than the wall-clock one.
+        const double cpu = double(std::clock() - c0) / CLOCKS_PER_SEC;
         const StepTimers& t = sys.timers();
         const double total = t.total() - before.total();
         const double N = double(sys.state().size());
         const auto share = [&](double now, double then) { return 100.0 * (now - then) / total; };
         std::printf(
             "bench: model=%s threads=%d steps=%ld particle_steps_per_s=%.4g "
+            "particle_steps_per_cpu_s=%.4g "
             "neighbours_per_particle=%.2f contacts_per_particle=%.2f share_integrate=%.1f%% "
             "share_neighbours=%.1f%% share_pairs=%.1f%% share_reduce_walls=%.1f%% "
             "memory_per_particle=%.0fB\n",
-            fam.name, threads, steps, double(steps) * N / wall,
+            fam.name, threads, steps, double(steps) * N / wall, double(steps) * N / cpu,
             2.0 * double(sys.neighbours().pair_count()) / N, 2.0 * double(sys.touching_count()) / N,
             share(t.integrate, before.integrate), share(t.neighbours, before.neighbours),
             share(t.pairs, before.pairs), share(t.reduce_walls, before.reduce_walls),

@@ -14,10 +14,14 @@ struct SphereSphere {
   Vec3 n;    // unit normal from j to i
   double r;  // centre distance [m]
   double R_i, R_j;
+  double inv_r = 0;  // 1/r when the caller already has it (saves a division), else 0
   double overlap() const { return R_i + R_j - r; }
   double gap() const { return r - R_i - R_j; }
   double lever_j(double d) const { return R_j - 0.5 * d; }
-  double cohesion_area() const { return sjkr_area_sphere_sphere(r, R_i, R_j); }
+  double cohesion_area() const {
+    return inv_r > 0 ? sjkr_area_sphere_sphere_inv(r, inv_r, R_i, R_j)
+                     : sjkr_area_sphere_sphere(r, R_i, R_j);
+  }
   double vdw(const VdwParams& p) const { return vdw_sphere_sphere(gap(), R_i, R_j, p); }
 };
 

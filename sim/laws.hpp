@@ -120,8 +120,10 @@ inline TangentialForce tangential_history(const Vec3& xi_in, const Vec3& v_t, co
   const double F_max = mu * std::abs(F_n);
   const double F_trial2 = F_t.squaredNorm();
   if (F_trial2 > F_max * F_max) {
-    F_t *= F_max / std::sqrt(F_trial2);
-    xi = -F_t / k_t;
+    // Scaled to the cap; xi = -F_t / k_t is the same scaling of xi (no division by k_t).
+    const double scale = F_max / std::sqrt(F_trial2);
+    F_t *= scale;
+    xi *= scale;
     out.sliding = true;
   } else {
     F_t -= g_t * v_t;
@@ -135,6 +137,11 @@ inline TangentialForce tangential_history(const Vec3& xi_in, const Vec3& v_t, co
 inline double sjkr_area_sphere_sphere(double r, double R_i, double R_j) {
   return -0.25 * 3.14159265358979323846 * (r - R_i - R_j) * (r + R_i - R_j) * (r - R_i + R_j) *
          (r + R_i + R_j) / (r * r);
+}
+// The same with 1/r known: the division by r^2 becomes a product (same law, other rounding).
+inline double sjkr_area_sphere_sphere_inv(double r, double inv_r, double R_i, double R_j) {
+  return -0.25 * 3.14159265358979323846 * (r - R_i - R_j) * (r + R_i - R_j) * (r - R_i + R_j) *
+         (r + R_i + R_j) * (inv_r * inv_r);
 }
 // SJKR contact area of a sphere whose centre is h from a plane: pi (R^2 - h^2) [m^2].
 inline double sjkr_area_sphere_plane(double R, double h) {

@@ -24,6 +24,8 @@ class NeighbourList {
   void build(const State& s, const Box& box);
   // True once any particle has moved more than half the skin since the last build.
   bool needs_rebuild(const State& s) const;
+  // The same test given the largest squared travel since the last build [m^2].
+  bool travel_needs_rebuild(double max_travel2) const { return max_travel2 > 0.25 * skin_ * skin_; }
 
   std::size_t pair_count() const { return j.size(); }
   std::int64_t builds() const { return builds_; }

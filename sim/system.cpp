@@ -112,55 +112,95 @@ void System::cache_pair_constants() {
   }
 }
 
+// flatten: every law, Eigen expression and the composition are inlined into the loop, so the
+// per-pair temporaries live in registers (GCC left tangential_history and the cross products as
+// calls, a third of the pair time).
 template <class Model, bool Record>
-void System::pair_forces(std::size_t i_begin, std::size_t i_end, Vec3* f, Vec3* t,
-                         ThreadTally& tally) {
-  State& s = state_;
+__attribute__((flatten)) void System::pair_forces(std::size_t i_begin, std::size_t i_end, Vec3* f,
+                                                  Vec3* t, ThreadTally& tally) {
+  const State& s = state_;
   const double dt = params_.dt;
+  const double list_reach = nlist_.reach();
+  const std::uint32_t* const start = nlist_.start.data();
+  const std::uint32_t* const jj = nlist_.j.data();
+  Vec3* const hist = nlist_.xi.data();
+  double* const spring = nlist_.spring_energy.data();
+  const PairConst* const pc = pair_const_.data();
+  const Vec3* const x = s.x.data();
+  const Vec3* const v = s.v.data();
+  const Vec3* const w = s.w.data();
+  const double* const R = s.R.data();
+  PairParams p = base_;
+  double E_diss = 0, W_coh = 0, max_ratio = tally.max_overlap_ratio;
+  std::size_t touching = 0;
   for (std::size_t i = i_begin; i < i_end; ++i) {
-    for (std::uint32_t k = nlist_.start[i]; k < nlist_.start[i + 1]; ++k) {
-      const std::uint32_t j = nlist_.j[k];
-      const Vec3 delta = s.x[i] - s.x[j];
+    const Vec3 x_i = x[i], v_i = v[i], w_i = w[i];
+    const double R_i = R[i];
+    // i's own sums are kept here and added once: f[i] is not reloaded after every f[j] store.
+    Vec3 f_i = Vec3::Zero(), t_i = Vec3::Zero();
+    for (std::uint32_t k = start[i]; k < start[i + 1]; ++k) {
+      const std::uint32_t j = jj[k];
+      const Vec3 delta = x_i - x[j];
       const double r2 = delta.squaredNorm();
-      const double reach = s.R[i] + s.R[j] + nlist_.reach();
+      const double reach = R_i + R[j] + list_reach;
       if (r2 >= reach * reach) {
-        tally.E_diss += nlist_.spring_energy[k];
-        nlist_.xi[k].setZero();
-        nlist_.spring_energy[k] = 0;
+        // Apart: the history is erased (stores only when there is one, most pairs have none).
+        if (spring[k] != 0.0 || hist[k][0] != 0.0 || hist[k][1] != 0.0 || hist[k][2] != 0.0) {
+          E_diss += spring[k];
+          hist[k].setZero();
+          spring[k] = 0;
+        }
         continue;
       }
       const double r = std::sqrt(r2);
-      const SphereSphere g{delta * (1.0 / r), r, s.R[i], s.R[j]};
-      const Kinematics kin{s.v[i] - s.v[j], s.w[i], s.w[j]};
-      const ContactResult c = Model::evaluate(g, kin, params_with(pair_const_[k]), nlist_.xi[k], dt,
-                                              nlist_.spring_energy[k]);
-      nlist_.xi[k] = c.xi;
-      nlist_.spring_energy[k] = c.E_t;
-      f[i] += c.F_i;
+      const double inv_r = 1.0 / r;
+      const SphereSphere g{delta * inv_r, r, R_i, R[j], inv_r};
+      const Kinematics kin{v_i - v[j], w_i, w[j]};
+      const PairConst& c_k = pc[k];
+      p.R_star = c_k.R_star;
+      p.m_star = c_k.m_star;
+      p.k_hooke = c_k.k_hooke;
+      p.g_hooke = c_k.g_hooke;
+      p.c_gn = c_k.c_gn;
+      p.c_gt = c_k.c_gt;
+      const ContactResult c = Model::evaluate(g, kin, p, hist[k], dt, spring[k]);
+      hist[k] = c.xi;
+      spring[k] = c.E_t;
+      f_i += c.F_i;
       f[j] -= c.F_i;
-      t[i] += c.T_i;
+      t_i += c.T_i;
       t[j] += c.T_j;
-      tally.E_diss += c.P_diss * dt;
-      tally.W_coh += c.P_coh * dt;
+      E_diss += c.P_diss * dt;
+      W_coh += c.P_coh * dt;
       if (c.touching) {
-        ++tally.touching;
-        tally.max_overlap_ratio = std::max(tally.max_overlap_ratio, c.d / std::min(s.R[i], s.R[j]));
+        ++touching;
+        // The division only when it can raise the maximum (the margin keeps the result exact).
+        const double R_min = std::min(R_i, R[j]);
+        if (c.d > max_ratio * R_min * (1.0 - 1e-12)) max_ratio = std::max(max_ratio, c.d / R_min);
       }
       if constexpr (Record) {
         if (c.touching || c.F_coh != 0.0)
           tally.contacts.push_back({std::uint32_t(i), std::int32_t(j),
-                                    s.x[j] + (s.R[j] - 0.5 * c.d) * g.n, g.n, c.F_n, c.F_t, c.F_coh,
+                                    x[j] + (R[j] - 0.5 * c.d) * g.n, g.n, c.F_n, c.F_t, c.F_coh,
                                     c.d});
       }
     }
+    f[i] += f_i;
+    t[i] += t_i;
   }
+  tally.E_diss += E_diss;
+  tally.W_coh += W_coh;
+  tally.touching += touching;
+  tally.max_overlap_ratio = max_ratio;
 }
 
 template <class Model, bool Record>
-void System::wall_forces(std::size_t k_begin, std::size_t k_end, ThreadTally& tally) {
+__attribute__((flatten)) void System::wall_forces(std::size_t k_begin, std::size_t k_end,
+                                                  ThreadTally& tally) {
   State& s = state_;
   const double dt = params_.dt;
   const double reach = Model::vdw ? params_.vdw_params.cutoff : 0.0;
+  PairParams p = base_;
   for (std::size_t k = k_begin; k < k_end; ++k) {
     const std::uint32_t i = near_wall_[k].i;
     const int w = near_wall_[k].wall;
@@ -169,16 +209,25 @@ void System::wall_forces(std::size_t k_begin, std::size_t k_end, ThreadTally& ta
     double& E_t = wall_energy_[6 * i + w];
     const double h = wall.sign * (s.x[i][wall.axis] - wall.position);
     if (h >= s.R[i] + reach) {
-      tally.E_diss += E_t;
-      xi.setZero();
-      E_t = 0;
+      if (E_t != 0.0 || xi[0] != 0.0 || xi[1] != 0.0 || xi[2] != 0.0) {
+        tally.E_diss += E_t;
+        xi.setZero();
+        E_t = 0;
+      }
       continue;
     }
     Vec3 n = Vec3::Zero();
     n[wall.axis] = wall.sign;
     const SpherePlane g{n, h, s.R[i]};
     const Kinematics kin{s.v[i], s.w[i], Vec3::Zero()};
-    const ContactResult c = Model::evaluate(g, kin, params_with(wall_const_[i]), xi, dt, E_t);
+    const PairConst& c_i = wall_const_[i];
+    p.R_star = c_i.R_star;
+    p.m_star = c_i.m_star;
+    p.k_hooke = c_i.k_hooke;
+    p.g_hooke = c_i.g_hooke;
+    p.c_gn = c_i.c_gn;
+    p.c_gt = c_i.c_gt;
+    const ContactResult c = Model::evaluate(g, kin, p, xi, dt, E_t);
     xi = c.xi;
     E_t = c.E_t;
     s.f[i] += c.F_i;
@@ -187,7 +236,8 @@ void System::wall_forces(std::size_t k_begin, std::size_t k_end, ThreadTally& ta
     tally.W_coh += c.P_coh * dt;
     if (c.touching) {
       ++tally.touching;
-      tally.max_overlap_ratio = std::max(tally.max_overlap_ratio, c.d / s.R[i]);
+      if (c.d > tally.max_overlap_ratio * s.R[i] * (1.0 - 1e-12))
+        tally.max_overlap_ratio = std::max(tally.max_overlap_ratio, c.d / s.R[i]);
     }
     if constexpr (Record) {
       if (c.touching || c.F_coh != 0.0)
@@ -227,86 +277,85 @@ void System::split_pairs() {
   }
 }
 
-void System::compute_forces() {
-  State& s = state_;
-  const std::size_t N = s.size();
-  const int T = threads_;
-  if (tally_.size() != std::size_t(T)) tally_.resize(std::size_t(T));
-  if (pair_split_.size() != std::size_t(T) + 1 || nlist_.builds() != split_build_) {
+// The list-derived data (thread split, near-wall list, pair constants) for the current list.
+void System::prepare_for_list() {
+  if (tally_.size() != std::size_t(threads_)) tally_.resize(std::size_t(threads_));
+  if (pair_split_.size() != std::size_t(threads_) + 1 || nlist_.builds() != split_build_) {
     split_pairs();
     find_near_walls();
     cache_pair_constants();
     split_build_ = nlist_.builds();
   }
-  const bool record = record_;
-  const auto chunk = [N, T](int k) { return N * std::size_t(k) / std::size_t(T); };
+}
 
-#pragma omp parallel num_threads(T) if (T > 1)
-  {
-#ifdef _OPENMP
-    const int me = omp_get_thread_num();
-#else
-    const int me = 0;
-#endif
-    ThreadTally& tally = tally_[std::size_t(me)];
-    // Thread 0 accumulates straight into the state; the others into their own buffers.
-    Vec3* f = s.f.data();
-    Vec3* t = s.t.data();
-    if (me > 0) {
-      tally.f.assign(N, Vec3::Zero());
-      tally.t.assign(N, Vec3::Zero());
-      f = tally.f.data();
-      t = tally.t.data();
-    } else {
-      std::fill(s.f.begin(), s.f.end(), Vec3::Zero());
-      std::fill(s.t.begin(), s.t.end(), Vec3::Zero());
-    }
-    tally.contacts.clear();
-    tally.touching = 0;
-    tally.max_overlap_ratio = 0;
-    tally.E_diss = tally.W_coh = 0;
-    const auto p0 = clock::now();
-    const std::size_t pb = pair_split_[std::size_t(me)], pe = pair_split_[std::size_t(me) + 1];
-    std::visit(
-        [&](auto model) {
-          using M = decltype(model);
-          if (record)
-            pair_forces<M, true>(pb, pe, f, t, tally);
-          else
-            pair_forces<M, false>(pb, pe, f, t, tally);
-        },
-        pair_model_);
-#pragma omp barrier
-    const auto p1 = clock::now();
-    if (me == 0) timers_.pairs += seconds(p1 - p0);
-    // Add the other threads' pair forces in thread order, then this range's wall contacts.
-    const std::size_t b = chunk(me), e = chunk(me + 1);
-    for (int k = 1; k < T; ++k) {
-      const ThreadTally& other = tally_[std::size_t(k)];
-      for (std::size_t i = b; i < e; ++i) {
-        s.f[i] += other.f[i];
-        s.t[i] += other.t[i];
-      }
-    }
-    const auto by_particle = [](const NearWall& a, std::size_t i) { return a.i < i; };
-    const std::size_t wb =
-        std::size_t(std::lower_bound(near_wall_.begin(), near_wall_.end(), b, by_particle) -
-                    near_wall_.begin());
-    const std::size_t we =
-        std::size_t(std::lower_bound(near_wall_.begin(), near_wall_.end(), e, by_particle) -
-                    near_wall_.begin());
-    std::visit(
-        [&](auto model) {
-          using M = decltype(model);
-          if (record)
-            wall_forces<M, true>(wb, we, tally);
-          else
-            wall_forces<M, false>(wb, we, tally);
-        },
-        wall_model_);
-    if (me == 0) timers_.reduce_walls += seconds(clock::now() - p1);
+// Thread me's part of a force evaluation, called inside a parallel region of threads_ threads:
+// its share of the pairs into its own buffer (thread 0: straight into the state), a barrier, then
+// for its chunk of particles the other threads' pair forces in thread order and the wall contacts.
+// After it, the forces of chunk(me) are complete (the others' chunks may not be yet).
+void System::force_phase(int me) {
+  State& s = state_;
+  const std::size_t N = s.size();
+  const int T = threads_;
+  ThreadTally& tally = tally_[std::size_t(me)];
+  Vec3* f = s.f.data();
+  Vec3* t = s.t.data();
+  if (me > 0) {
+    tally.f.assign(N, Vec3::Zero());
+    tally.t.assign(N, Vec3::Zero());
+    f = tally.f.data();
+    t = tally.t.data();
+  } else {
+    std::fill(s.f.begin(), s.f.end(), Vec3::Zero());
+    std::fill(s.t.begin(), s.t.end(), Vec3::Zero());
   }
+  tally.contacts.clear();
+  tally.touching = 0;
+  tally.max_overlap_ratio = 0;
+  tally.E_diss = tally.W_coh = 0;
+  const bool record = record_;
+  const auto p0 = clock::now();
+  const std::size_t pb = pair_split_[std::size_t(me)], pe = pair_split_[std::size_t(me) + 1];
+  std::visit(
+      [&](auto model) {
+        using M = decltype(model);
+        if (record)
+          pair_forces<M, true>(pb, pe, f, t, tally);
+        else
+          pair_forces<M, false>(pb, pe, f, t, tally);
+      },
+      pair_model_);
+  if (T > 1) {
+#pragma omp barrier
+  }
+  const auto p1 = clock::now();
+  if (me == 0) timers_.pairs += seconds(p1 - p0);
+  const std::size_t b = chunk_begin(me), e = chunk_begin(me + 1);
+  for (int k = 1; k < T; ++k) {
+    const ThreadTally& other = tally_[std::size_t(k)];
+    for (std::size_t i = b; i < e; ++i) {
+      s.f[i] += other.f[i];
+      s.t[i] += other.t[i];
+    }
+  }
+  const auto by_particle = [](const NearWall& a, std::size_t i) { return a.i < i; };
+  const std::size_t wb = std::size_t(
+      std::lower_bound(near_wall_.begin(), near_wall_.end(), b, by_particle) - near_wall_.begin());
+  const std::size_t we = std::size_t(
+      std::lower_bound(near_wall_.begin(), near_wall_.end(), e, by_particle) - near_wall_.begin());
+  std::visit(
+      [&](auto model) {
+        using M = decltype(model);
+        if (record)
+          wall_forces<M, true>(wb, we, tally);
+        else
+          wall_forces<M, false>(wb, we, tally);
+      },
+      wall_model_);
+  if (me == 0) timers_.reduce_walls += seconds(clock::now() - p1);
+}
 
+// The run-wide sums of the threads' tallies, in thread order.
+void System::gather_tallies() {
   touching_ = 0;
   max_overlap_ratio_ = 0;
   contacts_.clear();
@@ -315,36 +364,87 @@ void System::compute_forces() {
     max_overlap_ratio_ = std::max(max_overlap_ratio_, tally.max_overlap_ratio);
     E_diss_ += tally.E_diss;
     W_coh_ += tally.W_coh;
-    if (record) contacts_.insert(contacts_.end(), tally.contacts.begin(), tally.contacts.end());
+    if (record_) contacts_.insert(contacts_.end(), tally.contacts.begin(), tally.contacts.end());
   }
 }
 
+void System::compute_forces() {
+  prepare_for_list();
+  const int T = threads_;
+#pragma omp parallel num_threads(T) if (T > 1)
+  {
+#ifdef _OPENMP
+    const int me = omp_get_thread_num();
+#else
+    const int me = 0;
+#endif
+    force_phase(me);
+  }
+  gather_tallies();
+}
+
+// One parallel region per step (a fork/join or a barrier costs tens of microseconds on a shared
+// machine with passive waiting): each thread kicks and drifts its chunk of particles, a barrier,
+// the list is rebuilt by one thread if any particle travelled too far, the force phase, and each
+// thread's second half kick of its chunk as soon as that chunk's forces are complete.
 void System::step() {
   State& s = state_;
   const double dt = params_.dt;
   const double half = 0.5 * dt;
   const Vec3 g = params_.gravity;
-  const std::ptrdiff_t N = std::ptrdiff_t(s.size());
   const int T = threads_;
+  prepare_for_list();
   const auto t0 = clock::now();
-#pragma omp parallel for num_threads(T) if (T > 1) schedule(static)
-  for (std::ptrdiff_t i = 0; i < N; ++i) {
-    s.v[i] += (s.f[i] * s.inv_m[i] + g) * half;
-    s.w[i] += s.t[i] * (s.inv_I[i] * half);
-    s.x[i] += s.v[i] * dt;
+  double t_drift = 0, t_list = 0;
+#pragma omp parallel num_threads(T) if (T > 1)
+  {
+#ifdef _OPENMP
+    const int me = omp_get_thread_num();
+#else
+    const int me = 0;
+#endif
+    const std::size_t b = chunk_begin(me), e = chunk_begin(me + 1);
+    // The drift also finds the largest travel since the last list build (max is exact, so the
+    // decision does not depend on the thread count).
+    const std::vector<Vec3>& x0 = nlist_.positions_at_build();
+    const bool have_x0 = x0.size() == s.size();
+    double travel2 = 0;
+    for (std::size_t i = b; i < e; ++i) {
+      s.v[i] += (s.f[i] * s.inv_m[i] + g) * half;
+      s.w[i] += s.t[i] * (s.inv_I[i] * half);
+      s.x[i] += s.v[i] * dt;
+      if (have_x0) travel2 = std::max(travel2, (s.x[i] - x0[i]).squaredNorm());
+    }
+    tally_[std::size_t(me)].travel2 = travel2;
+    if (T > 1) {
+#pragma omp barrier
+    }
+    const auto t1 = clock::now();
+    double travel_all = 0;
+    for (const ThreadTally& tally : tally_) travel_all = std::max(travel_all, tally.travel2);
+    if (!have_x0 || nlist_.travel_needs_rebuild(travel_all)) {  // the same answer in all threads
+#pragma omp single
+      {
+        nlist_.build(s, params_.box);
+        prepare_for_list();
+      }
+    }
+    const auto t2 = clock::now();
+    if (me == 0) {
+      t_drift = seconds(t1 - t0);
+      t_list = seconds(t2 - t1);
+    }
+    force_phase(me);
+    const auto t3 = clock::now();
+    for (std::size_t i = b; i < e; ++i) {
+      s.v[i] += (s.f[i] * s.inv_m[i] + g) * half;
+      s.w[i] += s.t[i] * (s.inv_I[i] * half);
+    }
+    if (me == 0) t_drift += seconds(clock::now() - t3);
   }
-  const auto t1 = clock::now();
-  if (nlist_.needs_rebuild(s)) nlist_.build(s, params_.box);
-  const auto t2 = clock::now();
-  compute_forces();
-  const auto t3 = clock::now();
-#pragma omp parallel for num_threads(T) if (T > 1) schedule(static)
-  for (std::ptrdiff_t i = 0; i < N; ++i) {
-    s.v[i] += (s.f[i] * s.inv_m[i] + g) * half;
-    s.w[i] += s.t[i] * (s.inv_I[i] * half);
-  }
-  timers_.integrate += seconds(t1 - t0) + seconds(clock::now() - t3);
-  timers_.neighbours += seconds(t2 - t1);
+  gather_tallies();
+  timers_.integrate += t_drift;
+  timers_.neighbours += t_list;
   ++steps_;
 }
 

@@ -140,6 +140,7 @@ class System {
     std::size_t touching = 0;
     double max_overlap_ratio = 0;
     double E_diss = 0, W_coh = 0;
+    double travel2 = 0;  // largest squared travel of this thread's chunk since the list build
   };
   // The per-pair part of PairParams, computed when the list is rebuilt (radii never change).
   struct PairConst {
@@ -173,6 +174,14 @@ class System {
   template <class Model>
   void add_wall_elastic_energy(Energies& e) const;
   void split_pairs();
+  void prepare_for_list();
+  void force_phase(int me);
+  void gather_tallies();
+  // Thread k integrates, reduces and handles the walls of particles [chunk_begin(k),
+  // chunk_begin(k + 1)).
+  std::size_t chunk_begin(int k) const {
+    return state_.size() * std::size_t(k) / std::size_t(threads_);
+  }
 
   SolverParams params_;
   State state_;
