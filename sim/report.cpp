@@ -669,26 +669,6 @@ CohesionRatios cohesion_ratios(const Scene& scene) {
   return r;
 }
 
-std::vector<fs::path> scene_files(const std::vector<fs::path>& inputs) {
-  std::vector<fs::path> files;
-  for (const fs::path& in : inputs) {
-    if (fs::is_directory(in)) {
-      std::vector<fs::path> here;
-      for (const auto& e : fs::directory_iterator(in))
-        if (e.is_regular_file() && e.path().extension() == ".toml") here.push_back(e.path());
-      if (here.empty()) throw InputError(in.string() + ": no scene files (*.toml) in this folder");
-      std::sort(here.begin(), here.end());
-      files.insert(files.end(), here.begin(), here.end());
-    } else if (fs::is_regular_file(in)) {
-      files.push_back(in);
-    } else {
-      throw InputError(in.string() + ": no such scene file or folder");
-    }
-  }
-  if (files.empty()) throw InputError("no scenes given: expected scene folders or .toml files");
-  return files;
-}
-
 }  // namespace
 
 Campaign collect(const std::vector<fs::path>& scene_inputs, const fs::path& runs_root,

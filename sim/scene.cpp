@@ -3,6 +3,8 @@
 // value as written and what was expected.
 #include "sim/scene.hpp"
 
+#include "sim/fileio.hpp"
+
 #include <toml++/toml.h>
 #include <algorithm>
 #include <array>
@@ -786,6 +788,26 @@ Scene load_scene(const std::filesystem::path& file, const std::vector<std::strin
   buf << in.rdbuf();
   if (in.bad()) throw SceneError(file.string(), 0, "", "", "cannot read scene file: read error");
   return parse_scene(buf.str(), file, overrides);
+}
+
+std::vector<std::filesystem::path> scene_files(const std::vector<std::filesystem::path>& inputs) {
+  std::vector<std::filesystem::path> files;
+  for (const std::filesystem::path& in : inputs) {
+    if (std::filesystem::is_directory(in)) {
+      std::vector<std::filesystem::path> here;
+      for (const auto& e : std::filesystem::directory_iterator(in))
+        if (e.is_regular_file() && e.path().extension() == ".toml") here.push_back(e.path());
+      if (here.empty()) throw InputError(in.string() + ": no scene files (*.toml) in this folder");
+      std::sort(here.begin(), here.end());
+      files.insert(files.end(), here.begin(), here.end());
+    } else if (std::filesystem::is_regular_file(in)) {
+      files.push_back(in);
+    } else {
+      throw InputError(in.string() + ": no such scene file or folder");
+    }
+  }
+  if (files.empty()) throw InputError("no scenes given: expected scene folders or .toml files");
+  return files;
 }
 
 }  // namespace cohpack

@@ -110,4 +110,9 @@ Scene load_scene(const std::filesystem::path& file, const std::vector<std::strin
 Scene parse_scene(const std::string& text, const std::filesystem::path& file,
                   const std::vector<std::string>& overrides = {});
 
+// The scene files of a campaign's inputs: folders (every *.toml directly inside, sorted by name)
+// and .toml files, in the order given. Throws InputError when an input is neither, a folder holds
+// no scene, or nothing is given.
+std::vector<std::filesystem::path> scene_files(const std::vector<std::filesystem::path>& inputs);
+
 }  // namespace cohpack

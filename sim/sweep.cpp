@@ -38,26 +38,6 @@ const char* to_string(RunState s) {
   return "?";
 }
 
-std::vector<fs::path> scene_files(const std::vector<fs::path>& inputs) {
-  std::vector<fs::path> files;
-  for (const fs::path& in : inputs) {
-    if (fs::is_directory(in)) {
-      std::vector<fs::path> here;
-      for (const auto& e : fs::directory_iterator(in))
-        if (e.is_regular_file() && e.path().extension() == ".toml") here.push_back(e.path());
-      if (here.empty()) throw InputError(in.string() + ": no scene files (*.toml) in this folder");
-      std::sort(here.begin(), here.end());
-      files.insert(files.end(), here.begin(), here.end());
-    } else if (fs::is_regular_file(in)) {
-      files.push_back(in);
-    } else {
-      throw InputError(in.string() + ": no such scene file or folder");
-    }
-  }
-  if (files.empty()) throw InputError("sweep: no scenes given");
-  return files;
-}
-
 RunState run_state(const fs::path& out) {
   std::ifstream in(out / "summary.json");
   if (in) {

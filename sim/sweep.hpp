@@ -27,11 +27,7 @@ struct Job {
   RunState state = RunState::New;
 };
 
-// Scene inputs: folders (every *.toml directly inside, sorted by name) and .toml files.
-// Throws InputError when an input is neither, or nothing is found.
-std::vector<std::filesystem::path> scene_files(const std::vector<std::filesystem::path>& inputs);
-
-// The jobs of the inputs: each scene loaded (SceneError when bad, before anything runs), its
+// The jobs of the inputs (scene_files() of sim/scene.hpp): each scene loaded (SceneError when bad, before anything runs), its
 // output folder runs_root/<run.name> (runs_root empty: the scene's own output folder), and state.
 // Two scenes writing to the same folder are an InputError.
 std::vector<Job> plan(const std::vector<std::filesystem::path>& inputs,

@@ -28,9 +28,16 @@ struct Result {
   std::string output;  // stdout + stderr
 };
 
+// A word for the shell, quoted: 'it'\''s'.
+inline std::string shell_quote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
 // `cohpack ARGS` through the shell (ARGS may hold redirections and quotes).
 inline Result run_cohpack(const std::string& args) {
-  const std::string cmd = std::string(COHPACK_BINARY) + " " + args + " 2>&1";
+  const std::string cmd = shell_quote(COHPACK_BINARY) + " " + args + " 2>&1";
   FILE* pipe = popen(cmd.c_str(), "r");
   REQUIRE(pipe != nullptr);
   std::string out;

@@ -18,8 +18,12 @@
 #include <catch2/catch.hpp>
 
 #include "sim/scene.hpp"
+#include "tests/cli_helpers.hpp"
 
 namespace fs = std::filesystem;
+using cohpack::test::Result;
+using cohpack::test::run_cohpack;
+using cohpack::test::shell_quote;
 
 namespace {
 
@@ -68,28 +72,6 @@ std::string load_error(const fs::path& file) {
   return "";
 }
 
-std::string shell_quote(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
-
-struct Result {
-  int code;
-  std::string output;  // stdout + stderr
-};
-
-Result run_cli(const std::string& args) {
-  const std::string cmd = shell_quote(COHPACK_BINARY) + " " + args + " 2>&1";
-  FILE* pipe = popen(cmd.c_str(), "r");
-  REQUIRE(pipe != nullptr);
-  std::string out;
-  std::array<char, 4096> buf;
-  while (std::fgets(buf.data(), int(buf.size()), pipe)) out += buf.data();
-  const int status = pclose(pipe);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
-
 }  // namespace
 
 TEST_CASE("bad scenes: each file is rejected with its expected message", "[scene][bad_scenes]") {
@@ -111,9 +93,8 @@ TEST_CASE("bad scenes: each file is rejected with its expected message", "[scene
     INFO("got:      " << got);
     CHECK(got.find(expected) != std::string::npos);
     // One line, no control characters (a CR of a CRLF file, a NUL of a binary one) in it.
-    CHECK(std::none_of(got.begin(), got.end(), [](char c) {
-      return static_cast<unsigned char>(c) < 0x20 || c == 0x7f;
-    }));
+    CHECK(std::none_of(got.begin(), got.end(),
+                       [](char c) { return static_cast<unsigned char>(c) < 0x20 || c == 0x7f; }));
   }
 }
 
@@ -165,18 +146,18 @@ TEST_CASE("bad scenes: bad --set overrides of a good scene", "[scene][bad_scenes
 
 TEST_CASE("bad scenes: the CLI exits 2 and creates no output folder", "[cli][bad_scenes]") {
   const std::vector<std::string> names = {
-      "dt_zero",       "syntax_unclosed_string", "binary_garbage",   "empty",
+      "dt_zero",         "syntax_unclosed_string", "binary_garbage",   "empty",
       "unknown_section", "initial_state_missing",  "crlf_negative_dt", "huge_number",
   };
   for (const auto& n : names) {
     const fs::path scene = kBadScenes / (n + ".toml");
-    const fs::path out = fs::temp_directory_path() /
-                         ("cohpack_bad_scene_" + n + "_" + std::to_string(::getpid()));
+    const fs::path out =
+        fs::temp_directory_path() / ("cohpack_bad_scene_" + n + "_" + std::to_string(::getpid()));
     fs::remove_all(out);
     INFO("cohpack run " << scene.string() << " --out " << out.string());
     REQUIRE(fs::exists(scene));
-    const Result r = run_cli("run " + shell_quote(scene.string()) + " --out " +
-                             shell_quote(out.string()));
+    const Result r =
+        run_cohpack("run " + shell_quote(scene.string()) + " --out " + shell_quote(out.string()));
     INFO("output: " << r.output);
     CHECK(r.code == 2);
     CHECK(r.output.find("error: ") != std::string::npos);

@@ -1,8 +1,6 @@
 // `cohpack report` end to end: two tiny finished runs made by `cohpack run`, then the report:
 // results.csv rows, REPORT.md's table rows with the paper's values and the differences, the
 // figures, and exit 2 on bad input.
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <array>
@@ -16,26 +14,13 @@
 #include <catch2/catch.hpp>
 
 #include "report_helpers.hpp"
+#include "tests/cli_helpers.hpp"
 
 using namespace reporttest;
+using cohpack::test::Result;
+using cohpack::test::run_cohpack;
 
 namespace {
-
-struct CliResult {
-  int code;
-  std::string output;  // stdout + stderr
-};
-
-CliResult run_cli(const std::string& args) {
-  const std::string cmd = std::string(COHPACK_BINARY) + " " + args + " 2>&1";
-  FILE* pipe = popen(cmd.c_str(), "r");
-  REQUIRE(pipe != nullptr);
-  std::string out;
-  std::array<char, 4096> buf;
-  while (std::fgets(buf.data(), int(buf.size()), pipe)) out += buf.data();
-  const int status = pclose(pipe);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
 
 // A PNG's width and height from its IHDR chunk (0, 0 if not a PNG).
 std::pair<int, int> png_size(const fs::path& file) {
@@ -94,12 +79,12 @@ TEST_CASE("report: cli on two tiny finished runs", "[report][cli]") {
     const std::string scene =
         (scenes / (std::string(name).find("hertz") == 0 ? "hertz-coh.toml" : "hooke-nocoh.toml"))
             .string();
-    const CliResult r = run_cli("run " + scene + " --out " + (runs / name).string());
+    const Result r = run_cohpack("run " + scene + " --out " + (runs / name).string());
     INFO(r.output);
     REQUIRE(r.code == 0);
   }
-  const CliResult r =
-      run_cli("report " + scenes.string() + " --runs " + runs.string() + " -o " + rep.string());
+  const Result r =
+      run_cohpack("report " + scenes.string() + " --runs " + runs.string() + " -o " + rep.string());
   INFO(r.output);
   REQUIRE(r.code == 0);
   CHECK(r.output.find("report: 2 of 60 cases finished (a PARTIAL report)") != std::string::npos);
@@ -172,7 +157,7 @@ TEST_CASE("report: cli on two tiny finished runs", "[report][cli]") {
   CHECK(images == 11);  // 8 against radius, 2 RDF, 1 force distribution
 
   // Bad input: exit 2 with the file named; nothing else to do.
-  const CliResult bad = run_cli("report " + (d / "nowhere").string() + " -o " + rep.string());
+  const Result bad = run_cohpack("report " + (d / "nowhere").string() + " -o " + rep.string());
   CHECK(bad.code == 2);
   CHECK(bad.output.find((d / "nowhere").string() + ": no such scene file or folder") !=
         std::string::npos);
