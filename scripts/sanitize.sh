@@ -10,10 +10,10 @@
 # Environment:
 #   COHPACK_SANITIZE_CXX      compiler (default g++, the project's compiler; clang++ works too)
 #   COHPACK_JOBS              build and ctest parallelism (default 2)
-#   COHPACK_SANITIZE_EXCLUDE  ctest -E regex of tests to leave out (default: none, every test runs;
-#                             CI runs them all too: the build takes ~10 min and the whole suite
-#                             ~5 min under the sanitizers on 2 cores, the three slowest being the
-#                             energy-balance tests and the elastic gas, 1-2 min each)
+#   COHPACK_SANITIZE_EXCLUDE  ctest -E regex of tests to leave out (default: none, every test runs).
+#                             CI (.ci/run) leaves out the long physics runs (energy balance, elastic
+#                             gas, the 4500-particle regression runs; 1.5-4 min each here): the
+#                             build takes ~10 min and the rest of the suite ~6-12 min on 2 cores.
 #   COHPACK_SANITIZE_VIZ      OFF to skip building and running the viz tests (cohpack_viz_tests,
 #                             "viz/..."); cohpack_viz itself is always built (the CLI links it)
 #                             and the CLI tests run it, renders included.
