@@ -76,7 +76,7 @@ struct ContactModel {
     if (out.d <= 0.0) {  // apart: at most vdW across the gap, history erased
       out.F_i = -out.F_coh * g.n;
       if constexpr (Vdw) out.P_coh = -out.F_coh * k.v_rel.dot(g.n);
-      out.P_diss = E_t_in / dt;  // the spring's energy is lost with its history
+      out.P_diss = E_t_in * (1.0 / dt);  // the spring's energy is lost with its history
       return out;
     }
     out.touching = true;
@@ -100,7 +100,8 @@ struct ContactModel {
     // on the bodies that the spring did not store (damping while sticking, friction while
     // sliding, and the spring energy lost when the Hertz k_t or the cap changes).
     out.E_t = 0.5 * nf.k_t * tf.xi.squaredNorm();
-    out.P_diss = -(nf.F_n - nf.F_el) * v_n - tf.F_t.dot(v_t) - (out.E_t - E_t_in) / dt;
+    // (1/dt is loop-invariant once inlined: no division per contact.)
+    out.P_diss = -(nf.F_n - nf.F_el) * v_n - tf.F_t.dot(v_t) - (out.E_t - E_t_in) * (1.0 / dt);
     out.P_coh = -out.F_coh * v_n;
     if constexpr (Rolling) {
       const Vec3 w_rel = k.w_i - k.w_j;

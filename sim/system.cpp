@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -14,6 +15,14 @@ namespace {
 using clock = std::chrono::steady_clock;
 double seconds(clock::duration d) {
   return std::chrono::duration<double>(d).count();
+}
+// True unless the spring energy and all of xi are +-0: one branch on the OR of their bits with
+// the signs masked off (a pair that never touched costs a few instructions).
+inline bool has_history(double E, const Vec3& xi) {
+  std::uint64_t b[4];
+  std::memcpy(&b[0], &E, 8);
+  std::memcpy(&b[1], xi.data(), 24);
+  return ((b[0] | b[1] | b[2] | b[3]) << 1) != 0;
 }
 }  // namespace
 
@@ -145,7 +154,7 @@ __attribute__((flatten)) void System::pair_forces(std::size_t i_begin, std::size
       const double reach = R_i + R[j] + list_reach;
       if (r2 >= reach * reach) {
         // Apart: the history is erased (stores only when there is one, most pairs have none).
-        if (spring[k] != 0.0 || hist[k][0] != 0.0 || hist[k][1] != 0.0 || hist[k][2] != 0.0) {
+        if (has_history(spring[k], hist[k])) {
           E_diss += spring[k];
           hist[k].setZero();
           spring[k] = 0;
@@ -209,7 +218,7 @@ __attribute__((flatten)) void System::wall_forces(std::size_t k_begin, std::size
     double& E_t = wall_energy_[6 * i + w];
     const double h = wall.sign * (s.x[i][wall.axis] - wall.position);
     if (h >= s.R[i] + reach) {
-      if (E_t != 0.0 || xi[0] != 0.0 || xi[1] != 0.0 || xi[2] != 0.0) {
+      if (has_history(E_t, xi)) {
         tally.E_diss += E_t;
         xi.setZero();
         E_t = 0;
