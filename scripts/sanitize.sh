@@ -13,7 +13,8 @@
 #   COHPACK_SANITIZE_EXCLUDE  ctest -E regex of tests to leave out (default: none, every test runs).
 #                             CI (.ci/run) leaves out the long physics runs (energy balance, elastic
 #                             gas, the 4500-particle regression runs; 1.5-4 min each here): the
-#                             build takes ~10 min and the rest of the suite ~6-12 min on 2 cores.
+#                             build takes 10-25 min and the rest of the suite 5-12 min on 2 cores,
+#                             depending on what else the machine runs.
 #   COHPACK_SANITIZE_VIZ      OFF to skip building and running the viz tests (cohpack_viz_tests,
 #                             "viz/..."); cohpack_viz itself is always built (the CLI links it)
 #                             and the CLI tests run it, renders included.
