@@ -497,6 +497,9 @@ int cmd_sweep(const SweepRequest& req) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // A file size limit (ulimit -f) must fail the write (exit 4, a message naming the file), not
+  // kill the process and leave a temporary behind.
+  std::signal(SIGXFSZ, SIG_IGN);
   CLI::App app{"cohpack: DEM packing of cohesive micro-sized particles"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "cohpack 0.1");
