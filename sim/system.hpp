@@ -146,14 +146,18 @@ class System {
   struct PairConst {
     double R_star, m_star, k_hooke, g_hooke, c_gn, c_gt;
   };
-  PairParams params_with(const PairConst& c) const {
-    PairParams p = base_;
+  // Overwrite the per-pair part of p (the hot loops reuse one PairParams across pairs).
+  static void load_pair_part(PairParams& p, const PairConst& c) {
     p.R_star = c.R_star;
     p.m_star = c.m_star;
     p.k_hooke = c.k_hooke;
     p.g_hooke = c.g_hooke;
     p.c_gn = c.c_gn;
     p.c_gt = c.c_gt;
+  }
+  PairParams params_with(const PairConst& c) const {
+    PairParams p = base_;
+    load_pair_part(p, c);
     return p;
   }
   static PairConst constants_of(const PairParams& p) {
