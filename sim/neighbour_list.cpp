@@ -90,6 +90,39 @@ void NeighbourList::build(const State& s, const Box& box) {
   ++builds_;
 }
 
+void NeighbourList::reorder(const std::vector<std::uint32_t>& new_of) {
+  const std::size_t N = new_of.size();
+  if (start.size() != N + 1) return;
+  struct Entry {
+    std::uint32_t a, b;
+    Vec3 xi;
+    double E;
+  };
+  std::vector<Entry> kept;
+  for (std::size_t i = 0; i < N; ++i)
+    for (std::uint32_t k = start[i]; k < start[i + 1]; ++k) {
+      if (spring_energy[k] == 0 && xi[k] == Vec3::Zero()) continue;
+      const std::uint32_t a = new_of[i], b = new_of[j[k]];
+      if (a < b)
+        kept.push_back({a, b, xi[k], spring_energy[k]});
+      else
+        kept.push_back({b, a, -xi[k], spring_energy[k]});
+    }
+  std::sort(kept.begin(), kept.end(),
+            [](const Entry& p, const Entry& q) { return p.a != q.a ? p.a < q.a : p.b < q.b; });
+  start.assign(N + 1, 0);
+  j.resize(kept.size());
+  xi.resize(kept.size());
+  spring_energy.resize(kept.size());
+  for (std::size_t k = 0; k < kept.size(); ++k) {
+    ++start[kept[k].a + 1];
+    j[k] = kept[k].b;
+    xi[k] = kept[k].xi;
+    spring_energy[k] = kept[k].E;
+  }
+  for (std::size_t i = 0; i < N; ++i) start[i + 1] += start[i];
+}
+
 std::size_t NeighbourList::memory_bytes() const {
   return start.capacity() * sizeof(std::uint32_t) + j.capacity() * sizeof(std::uint32_t) +
          xi.capacity() * sizeof(Vec3) + spring_energy.capacity() * sizeof(double) +

@@ -22,6 +22,10 @@ class NeighbourList {
   }
   // Rebuild from the current positions, keeping the history of pairs that stay listed.
   void build(const State& s, const Box& box);
+  // The particles were re-numbered (old index i is now new_of[i]): keep the pairs with history
+  // under their new indices (lower first; seen from the other particle the spring is -xi), as a
+  // list the next build() carries the history from. Call build() before using the list.
+  void reorder(const std::vector<std::uint32_t>& new_of);
   // True once any particle has moved more than half the skin since the last build.
   bool needs_rebuild(const State& s) const;
   // The same test given the largest squared travel since the last build [m^2].

@@ -1,5 +1,6 @@
 #include "sim/state_io.hpp"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -97,7 +98,12 @@ void write_state_csv(const std::filesystem::path& path, const State& s) {
       std::snprintf(buf, sizeof buf, ",%.17g", v);
       out << buf;
     };
-    for (std::size_t i = 0; i < s.size(); ++i) {
+    // In id order: the solver may keep the particles in another (spatial) order.
+    std::vector<std::size_t> rows(s.size());
+    for (std::size_t i = 0; i < rows.size(); ++i) rows[i] = i;
+    std::stable_sort(rows.begin(), rows.end(),
+                     [&](std::size_t a, std::size_t b) { return s.id[a] < s.id[b]; });
+    for (const std::size_t i : rows) {
       out << s.id[i];
       for (int a = 0; a < 3; ++a) put(s.x[i][a]);
       put(s.R[i]);

@@ -52,7 +52,7 @@ System::System(SolverParams params, State state)
   nlist_.configure(params_.vdw ? params_.vdw_params.cutoff : 0.0, params_.skin);
   wall_xi_.assign(6 * state_.size(), Vec3::Zero());
   wall_energy_.assign(6 * state_.size(), 0.0);
-  nlist_.build(state_, params_.box);
+  rebuild_list();
   compute_forces();
 }
 
@@ -243,6 +243,76 @@ __attribute__((flatten)) void System::wall_forces(std::size_t k_begin, std::size
   }
 }
 
+namespace {
+// Bits of v spread to every third position (v < 2^21).
+std::uint64_t spread3(std::uint64_t v) {
+  v &= 0x1fffff;
+  v = (v | v << 32) & 0x1f00000000ffffULL;
+  v = (v | v << 16) & 0x1f0000ff0000ffULL;
+  v = (v | v << 8) & 0x100f00f00f00f00fULL;
+  v = (v | v << 4) & 0x10c30c30c30c30c3ULL;
+  v = (v | v << 2) & 0x1249249249249249ULL;
+  return v;
+}
+}  // namespace
+
+// With several threads the particles are re-ordered along a Morton curve (cells of one
+// diameter) before every list build: each thread's block of indices is then a compact, wide
+// region, so the positions and velocities it reads were mostly written by itself (with the
+// insertion order a 2-thread step ran slower than a 1-thread one: cache lines travelling
+// between the cores) and the floor's contacts are shared between the blocks. The order is a
+// function of the positions only (stable sort), so runs stay bit-identical for a thread count.
+// One thread keeps the given order (its results do not change; the gain there is a few %).
+void System::rebuild_list() {
+  if (threads_ > 1) sort_particles();
+  nlist_.build(state_, params_.box);
+}
+
+void System::sort_particles() {
+  State& s = state_;
+  const std::size_t N = s.size();
+  const double h = 2.0 * s.max_radius();
+  if (N < 2 || !(h > 0)) return;
+  const auto cell = [h](double x) {
+    return std::uint64_t(std::clamp(std::floor(x / h), 0.0, double(0x1fffff)));
+  };
+  std::vector<std::uint64_t> key(N);
+  for (std::size_t i = 0; i < N; ++i)
+    key[i] =
+        spread3(cell(s.x[i].x())) | spread3(cell(s.x[i].y())) << 1 | spread3(cell(s.x[i].z())) << 2;
+  std::vector<std::uint32_t> order(N);  // order[new] = old
+  for (std::size_t i = 0; i < N; ++i) order[i] = std::uint32_t(i);
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::uint32_t a, std::uint32_t b) { return key[a] < key[b]; });
+  bool same = true;
+  for (std::size_t i = 0; i < N && same; ++i) same = order[i] == i;
+  if (same) return;
+
+  const auto permute = [&](auto& v, std::size_t per) {
+    std::remove_reference_t<decltype(v)> out(v.size());
+    for (std::size_t i = 0; i < N; ++i)
+      for (std::size_t c = 0; c < per; ++c) out[per * i + c] = v[per * order[i] + c];
+    v.swap(out);
+  };
+  permute(s.id, 1);
+  permute(s.R, 1);
+  permute(s.m, 1);
+  permute(s.inv_m, 1);
+  permute(s.inv_I, 1);
+  permute(s.x, 1);
+  permute(s.v, 1);
+  permute(s.w, 1);
+  permute(s.f, 1);
+  permute(s.t, 1);
+  permute(wall_xi_, 6);
+  permute(wall_energy_, 6);
+  wall_const_.clear();  // per particle: recomputed for the new order
+
+  std::vector<std::uint32_t> new_of(N);
+  for (std::size_t i = 0; i < N; ++i) new_of[order[i]] = std::uint32_t(i);
+  nlist_.reorder(new_of);
+}
+
 // The (particle, wall) pairs that can touch before the next rebuild: a particle moves less than
 // half the skin in that time, so only those within R + reach + skin of a wall are tested.
 void System::find_near_walls() {
@@ -422,7 +492,7 @@ void System::step() {
     if (!have_x0 || nlist_.travel_needs_rebuild(travel_all)) {  // the same answer in all threads
 #pragma omp single
       {
-        nlist_.build(s, params_.box);
+        rebuild_list();
         prepare_for_list();
       }
     }

@@ -179,6 +179,8 @@ class System {
   void add_wall_elastic_energy(Energies& e) const;
   void split_pairs();
   void prepare_for_list();
+  void rebuild_list();
+  void sort_particles();
   void force_phase(int me);
   void gather_tallies();
   // Thread k integrates, reduces and handles the walls of particles [chunk_begin(k),

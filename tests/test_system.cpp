@@ -6,7 +6,10 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <filesystem>
+#include <fstream>
 #include <numbers>
+#include <string>
 #include <vector>
 
 #include "sim/insertion.hpp"
@@ -14,6 +17,7 @@
 #include "sim/neighbour_list.hpp"
 #include "sim/rng.hpp"
 #include "sim/scene.hpp"
+#include "sim/state_io.hpp"
 #include "sim/system.hpp"
 
 using namespace cohpack;
@@ -255,6 +259,55 @@ TEST_CASE("tangential history is carried across a rebuild", "[system]") {
     CHECK(fresh > 0);
   }
 
+  SECTION("re-numbered particles: reorder() then build() keeps every history, sign-flipped") {
+    Rng rng(4);
+    State s;
+    const Box box{0.6e-3, 0.6e-3, 0.6e-3};
+    for (int i = 0; i < 300; ++i)
+      s.add(i, Vec3(rng.uniform(0, box.lx), rng.uniform(0, box.ly), rng.uniform(0, box.lz)),
+            rng.uniform(20e-6, 50e-6), 7870);
+    NeighbourList nl;
+    nl.configure(0.0, 20e-6);
+    nl.build(s, box);
+    const auto tag = [](std::uint32_t i, std::uint32_t j) {  // the spring of (i, j), i < j
+      return Vec3(1e-9 * i + 1e-12 * j, -1e-9 * j, 1e-15 * (i + j) + 1.0 / 3.0e9);
+    };
+    for (std::uint32_t i = 0; i < s.size(); ++i)
+      for (std::uint32_t k = nl.start[i]; k < nl.start[i + 1]; ++k) {
+        nl.xi[k] = tag(i, nl.j[k]);
+        nl.spring_energy[k] = 1e-15 * (i + 1);
+      }
+    // A random permutation: old index i becomes new_of[i].
+    std::vector<std::uint32_t> old_of(s.size());
+    for (std::uint32_t i = 0; i < s.size(); ++i) old_of[i] = i;
+    for (std::size_t i = old_of.size() - 1; i > 0; --i)
+      std::swap(old_of[i], old_of[std::size_t(rng.uniform() * double(i + 1)) % (i + 1)]);
+    std::vector<std::uint32_t> new_of(s.size());
+    for (std::uint32_t k = 0; k < s.size(); ++k) new_of[old_of[k]] = k;
+    State t = s;
+    for (std::uint32_t k = 0; k < s.size(); ++k) {
+      t.id[k] = s.id[old_of[k]];
+      t.x[k] = s.x[old_of[k]];
+      t.R[k] = s.R[old_of[k]];
+    }
+    const std::size_t pairs = nl.pair_count();
+    nl.reorder(new_of);
+    nl.build(t, box);
+    REQUIRE(nl.pair_count() == pairs);
+    long flipped = 0, wrong = 0;
+    for (std::uint32_t a = 0; a < t.size(); ++a)
+      for (std::uint32_t k = nl.start[a]; k < nl.start[a + 1]; ++k) {
+        const std::uint32_t i = old_of[a], j = old_of[nl.j[k]];
+        const Vec3 expect = i < j ? tag(i, j) : Vec3(-tag(j, i));
+        if (i > j) ++flipped;
+        if (nl.xi[k] != expect) ++wrong;  // bit for bit
+        if (nl.spring_energy[k] != 1e-15 * (std::min(i, j) + 1)) ++wrong;
+      }
+    INFO("pairs " << pairs << ", flipped " << flipped);
+    CHECK(flipped > 50);
+    CHECK(wrong == 0);
+  }
+
   SECTION("real contacts in a System keep xi exactly through a forced rebuild") {
     SolverParams p;
     p.dt = 1e-8;
@@ -337,6 +390,81 @@ TEST_CASE("the same initial state gives bit-identical runs", "[system]") {
     CHECK(a.w == b.w);
     CHECK(a.x != init.x);
   }
+}
+
+// With several threads the solver re-orders the particles spatially at every list build,
+// carrying each pair's tangential spring into the new indices (-xi when the pair's order flips).
+// A sticky gas forms clusters that drift across the sorting cells while their contacts hold:
+// the 2-thread run, re-sorted many times, must follow the 1-thread run particle by particle.
+TEST_CASE("2 threads: spatial re-ordering at rebuilds keeps the history and the trajectories",
+          "[system]") {
+  SolverParams p;
+  p.dt = 1e-8;
+  p.gravity = Vec3(0, 0, -9.81);
+  p.box = Box{0.8e-3, 0.8e-3, 0.8e-3};
+  p.material = iron();
+  p.normal = NormalModel::Hertz;
+  p.sjkr = true;
+  p.k_coh = 0.28;
+  p.vdw = true;
+  p.vdw_params = VdwParams{21.1e-20, 1e-10, 1e-6};
+  p.rolling = true;
+  p.wall_sjkr = true;
+  const State init = random_gas(particles(500, Distribution::Uniform, 40e-6, 10e-6), p.box, 0.3, 5);
+  constexpr int kSteps = 12000;
+  struct Result {
+    State state;
+    long touching = 0, reorders_in_contact = 0;
+    std::int64_t builds = 0;
+  };
+  const auto run = [&](int threads) {
+    p.threads = threads;
+    System sys(p, init);
+    Result r;
+    std::vector<std::int64_t> ids = sys.state().id;
+    for (int k = 0; k < kSteps; ++k) {
+      sys.step();
+      r.touching += long(sys.touching_count());
+      if (sys.state().id != ids) {
+        if (sys.touching_count() > 0) ++r.reorders_in_contact;
+        ids = sys.state().id;
+      }
+    }
+    r.state = sys.state();
+    r.builds = sys.neighbours().builds();
+    return r;
+  };
+  const Result one = run(1), two = run(2);
+  INFO("builds " << two.builds << ", re-orders with contacts " << two.reorders_in_contact
+                 << ", touching " << two.touching);
+  CHECK(one.reorders_in_contact == 0);  // one thread keeps the given order
+  CHECK(two.reorders_in_contact >= 4);
+  CHECK(two.touching > 3 * kSteps / 2);
+  CHECK(one.touching == two.touching);
+  std::vector<std::size_t> at(one.state.size());
+  for (std::size_t i = 0; i < two.state.size(); ++i) at[std::size_t(two.state.id[i])] = i;
+  double worst = 0;
+  for (std::size_t i = 0; i < one.state.size(); ++i) {
+    const std::size_t k = at[std::size_t(one.state.id[i])];
+    worst = std::max(
+        {worst, (one.state.x[i] - two.state.x[k]).cwiseAbs().maxCoeff() / p.box.lx,
+         (one.state.w[i] - two.state.w[k]).norm() / std::max(one.state.w[i].norm(), 1e-300)});
+  }
+  INFO("worst deviation " << worst);
+  CHECK(worst <= 1e-11);  // round-off from the summation order, grown by the collisions
+  // The state file lists the particles by id whatever the solver's order.
+  const std::filesystem::path csv = std::filesystem::temp_directory_path() / "cohpack-order.csv";
+  write_state_csv(csv, two.state);
+  std::ifstream in(csv);
+  std::string line;
+  std::getline(in, line);
+  std::vector<long> ids;
+  while (std::getline(in, line)) ids.push_back(std::stol(line.substr(0, line.find(','))));
+  std::filesystem::remove(csv);
+  CHECK(ids.size() == two.state.size());
+  CHECK(std::is_sorted(ids.begin(), ids.end()));
+  CHECK(two.state.id !=
+        one.state.id);  // round-off from the summation order, grown by the collisions
 }
 
 TEST_CASE("insertion: radii distributions", "[system]") {
