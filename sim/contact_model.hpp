@@ -9,24 +9,25 @@
 
 namespace cohpack {
 
-// Partner j is a sphere.
-struct SphereSphere {
-  Vec3 n;    // unit normal from j to i
-  double r;  // centre distance [m]
-  double R_i, R_j;
-  double inv_r = 0;  // 1/r when the caller already has it (saves a division), else 0
-  double overlap() const { return R_i + R_j - r; }
-  double gap() const { return r - R_i - R_j; }
-  double lever_j(double d) const { return R_j - 0.5 * d; }
-  double cohesion_area() const {
-    return inv_r > 0 ? sjkr_area_sphere_sphere_inv(r, inv_r, R_i, R_j)
-                     : sjkr_area_sphere_sphere(r, R_i, R_j);
-  }
-  double vdw(const VdwParams& p) const { return vdw_sphere_sphere(gap(), R_i, R_j, p); }
+// Partner j is a sphere (S = double: one pair; S = Pack: kLanes pairs).
+template <class S = double>
+struct SphereSphereT {
+  using number = S;
+  typename Lanes<S>::V n;  // unit normal from j to i
+  S r;                     // centre distance [m]
+  S R_i, R_j;
+  S inv_r;  // 1/r [1/m] (the caller has it: the area needs no division)
+  S overlap() const { return R_i + R_j - r; }
+  S gap() const { return r - R_i - R_j; }
+  S lever_j(S d) const { return R_j - 0.5 * d; }
+  S cohesion_area() const { return sjkr_area_sphere_sphere_inv(r, inv_r, R_i, R_j); }
+  S vdw(const VdwParams& p) const { return vdw_sphere_sphere(gap(), R_i, R_j, p); }
 };
+using SphereSphere = SphereSphereT<double>;
 
 // Partner j is a fixed plane (a wall).
 struct SpherePlane {
+  using number = double;
   Vec3 n;    // unit normal from the wall to the centre
   double h;  // centre-to-plane distance [m]
   double R_i;
@@ -38,10 +39,29 @@ struct SpherePlane {
 };
 
 // Relative kinematics at the contact (half-step velocities of the integrator).
-struct Kinematics {
-  Vec3 v_rel;  // v_i - v_j [m/s]
-  Vec3 w_i;    // [rad/s]
-  Vec3 w_j;    // [rad/s] (zero for a wall)
+template <class S = double>
+struct KinematicsT {
+  typename Lanes<S>::V v_rel;  // v_i - v_j [m/s]
+  typename Lanes<S>::V w_i;    // [rad/s]
+  typename Lanes<S>::V w_j;    // [rad/s] (zero for a wall)
+};
+using Kinematics = KinematicsT<double>;
+
+// What a touching contact (d > 0) gives.
+template <class S = double>
+struct TouchingResult {
+  using V = typename Lanes<S>::V;
+  V F_i;     // total force on i; j gets -F_i [N]
+  V T_i;     // torque on i [N m]
+  V T_j;     // torque on j [N m]
+  V xi;      // new tangential history [m]
+  V F_t;     // tangential force on i [N]
+  S E_t;     // energy stored in the tangential spring, 1/2 k_t |xi|^2 [J]
+  S F_n;     // normal-law force (elastic + damping), repulsive > 0 [N]
+  S F_coh;   // SJKR + vdW attraction magnitude [N]
+  S d;       // overlap [m]
+  S P_diss;  // power dissipated by damping, sliding and rolling [W]
+  S P_coh;   // power of the cohesive forces (SJKR + vdW) on the pair [W]
 };
 
 struct ContactResult {
@@ -66,50 +86,79 @@ struct ContactModel {
   static constexpr bool vdw = Vdw;
   static constexpr bool rolling = Rolling;
 
+  // The composition for a touching contact (d > 0), for one pair or kLanes pairs at once.
   // E_t_in: the spring energy stored by the previous step (for the dissipation account only).
+  template <class Geometry, class S = typename Geometry::number>
+  static TouchingResult<S> touching(const Geometry& g, const KinematicsT<S>& k,
+                                    const PairParamsT<S>& p, const typename Lanes<S>::V& xi,
+                                    double dt, std::type_identity_t<S> E_t_in) {
+    using V = typename Lanes<S>::V;
+    TouchingResult<S> out;
+    out.d = g.overlap();
+    S F_coh{};
+    if constexpr (Vdw) F_coh = g.vdw(p.vdw);
+    const S c_i = g.R_i - 0.5 * out.d;
+    const S c_j = g.lever_j(out.d);
+    const S v_n = dot(k.v_rel, g.n);
+    const V v_t = (k.v_rel - v_n * g.n) + cross(g.n, V(c_i * k.w_i + c_j * k.w_j));
+
+    const NormalForceT<S> nf = Normal::evaluate(out.d, v_n, p);
+    const TangentialForceT<S> tf =
+        tangential_history(xi, v_t, g.n, nf.k_t, nf.g_t, nf.F_n, p.mu, dt);
+    if constexpr (Sjkr) F_coh = F_coh + sjkr_force(p.k_coh, g.cohesion_area());
+
+    out.F_coh = F_coh;
+    out.F_n = nf.F_n;
+    out.F_t = tf.F_t;
+    out.xi = tf.xi;
+    out.F_i = (nf.F_n - F_coh) * g.n + tf.F_t;
+    const V n_x_Ft = cross(g.n, tf.F_t);
+    out.T_i = (-c_i) * n_x_Ft;
+    out.T_j = (-c_j) * n_x_Ft;
+    // Dissipation: normal damping (F_n - F_el) opposes v_n. Tangentially, the work the force does
+    // on the bodies that the spring did not store (damping while sticking, friction while
+    // sliding, and the spring energy lost when the Hertz k_t or the cap changes).
+    out.E_t = 0.5 * nf.k_t * dot(tf.xi, tf.xi);
+    // (1/dt is loop-invariant once inlined: no division per contact.)
+    out.P_diss = -(nf.F_n - nf.F_el) * v_n - dot(tf.F_t, v_t) - (out.E_t - E_t_in) * (1.0 / dt);
+    out.P_coh = -F_coh * v_n;
+    if constexpr (Rolling) {
+      const V w_rel = k.w_i - k.w_j;
+      const V T_r = cdt_torque(w_rel, g.n, nf.F_el, p.R_star, p.mu_r);
+      out.T_i = out.T_i - T_r;
+      out.T_j = out.T_j + T_r;
+      out.P_diss = out.P_diss + dot(T_r, w_rel);
+    }
+    return out;
+  }
+
+  // One contact, touching or not (apart: at most vdW across the gap, history erased).
   template <class Geometry>
   static ContactResult evaluate(const Geometry& g, const Kinematics& k, const PairParams& p,
                                 const Vec3& xi, double dt, double E_t_in = 0.0) {
     ContactResult out;
     out.d = g.overlap();
-    if constexpr (Vdw) out.F_coh = g.vdw(p.vdw);
-    if (out.d <= 0.0) {  // apart: at most vdW across the gap, history erased
+    if (out.d <= 0.0) {
+      if constexpr (Vdw) {
+        out.F_coh = g.vdw(p.vdw);
+        out.P_coh = -out.F_coh * k.v_rel.dot(g.n);
+      }
       out.F_i = -out.F_coh * g.n;
-      if constexpr (Vdw) out.P_coh = -out.F_coh * k.v_rel.dot(g.n);
       out.P_diss = E_t_in * (1.0 / dt);  // the spring's energy is lost with its history
       return out;
     }
+    const TouchingResult<double> c = touching(g, k, p, xi, dt, E_t_in);
     out.touching = true;
-    const double c_i = g.R_i - 0.5 * out.d;
-    const double c_j = g.lever_j(out.d);
-    const double v_n = k.v_rel.dot(g.n);
-    const Vec3 v_t = k.v_rel - v_n * g.n + g.n.cross(c_i * k.w_i + c_j * k.w_j);
-
-    const NormalForce nf = Normal::evaluate(out.d, v_n, p);
-    const TangentialForce tf = tangential_history(xi, v_t, g.n, nf.k_t, nf.g_t, nf.F_n, p.mu, dt);
-    if constexpr (Sjkr) out.F_coh += sjkr_force(p.k_coh, g.cohesion_area());
-
-    out.F_n = nf.F_n;
-    out.F_t = tf.F_t;
-    out.xi = tf.xi;
-    out.F_i = (nf.F_n - out.F_coh) * g.n + tf.F_t;
-    const Vec3 n_x_Ft = g.n.cross(tf.F_t);
-    out.T_i = -c_i * n_x_Ft;
-    out.T_j = -c_j * n_x_Ft;
-    // Dissipation: normal damping (F_n - F_el) opposes v_n. Tangentially, the work the force does
-    // on the bodies that the spring did not store (damping while sticking, friction while
-    // sliding, and the spring energy lost when the Hertz k_t or the cap changes).
-    out.E_t = 0.5 * nf.k_t * tf.xi.squaredNorm();
-    // (1/dt is loop-invariant once inlined: no division per contact.)
-    out.P_diss = -(nf.F_n - nf.F_el) * v_n - tf.F_t.dot(v_t) - (out.E_t - E_t_in) * (1.0 / dt);
-    out.P_coh = -out.F_coh * v_n;
-    if constexpr (Rolling) {
-      const Vec3 w_rel = k.w_i - k.w_j;
-      const Vec3 T_r = cdt_torque(w_rel, g.n, nf.F_el, p.R_star, p.mu_r);
-      out.T_i -= T_r;
-      out.T_j += T_r;
-      out.P_diss += T_r.dot(w_rel);
-    }
+    out.F_i = c.F_i;
+    out.T_i = c.T_i;
+    out.T_j = c.T_j;
+    out.xi = c.xi;
+    out.E_t = c.E_t;
+    out.F_t = c.F_t;
+    out.F_n = c.F_n;
+    out.F_coh = c.F_coh;
+    out.P_diss = c.P_diss;
+    out.P_coh = c.P_coh;
     return out;
   }
 };

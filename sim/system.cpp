@@ -127,6 +127,10 @@ void System::cache_pair_constants() {
 template <class Model, bool Record>
 __attribute__((flatten)) void System::pair_forces(std::size_t i_begin, std::size_t i_end, Vec3* f,
                                                   Vec3* t, ThreadTally& tally) {
+  if constexpr (!Record) {
+    pair_forces_batched<Model>(i_begin, i_end, f, t, tally);
+    return;
+  }
   const State& s = state_;
   const double dt = params_.dt;
   const double list_reach = nlist_.reach();
@@ -190,6 +194,234 @@ __attribute__((flatten)) void System::pair_forces(std::size_t i_begin, std::size
     }
     f[i] += f_i;
     t[i] += t_i;
+  }
+  tally.E_diss += E_diss;
+  tally.W_coh += W_coh;
+  tally.touching += touching;
+  tally.max_overlap_ratio = max_ratio;
+}
+
+namespace {
+// kLanes list entries within reach, as the contact laws take them (sim/lanes.hpp).
+struct LaneInput {
+  double dx[kLanes], dy[kLanes], dz[kLanes];  // x_i - x_j [m]
+  double R_i[kLanes], R_j[kLanes];
+  double vx[kLanes], vy[kLanes], vz[kLanes];  // v_i - v_j [m/s]
+  double wix[kLanes], wiy[kLanes], wiz[kLanes], wjx[kLanes], wjy[kLanes], wjz[kLanes];
+  double xix[kLanes], xiy[kLanes], xiz[kLanes], E_t[kLanes];
+  double R_star[kLanes], m_star[kLanes], k_hooke[kLanes], g_hooke[kLanes], c_gn[kLanes],
+      c_gt[kLanes];
+};
+struct LaneOutput {
+  double Fx[kLanes], Fy[kLanes], Fz[kLanes];
+  double Tix[kLanes], Tiy[kLanes], Tiz[kLanes], Tjx[kLanes], Tjy[kLanes], Tjz[kLanes];
+  double xix[kLanes], xiy[kLanes], xiz[kLanes];
+  double E_t[kLanes], P_diss[kLanes], P_coh[kLanes], d[kLanes];
+};
+inline Pack load(const double* a) {
+  Pack v;
+  std::memcpy(&v, a, sizeof v);
+  return v;
+}
+inline void store(double* a, const Pack& v) {
+  std::memcpy(a, &v, sizeof v);
+}
+inline PackVec3 load3(const double* x, const double* y, const double* z) {
+  return {load(x), load(y), load(z)};
+}
+inline void store3(double* x, double* y, double* z, const PackVec3& v) {
+  store(x, v.x);
+  store(y, v.y);
+  store(z, v.z);
+}
+
+// The touching composition for kLanes pairs at once: the same operations as one pair's.
+template <class Model>
+inline void evaluate_lanes(const LaneInput& in, LaneOutput& out, const PairParams& base,
+                           double dt) {
+  const PackVec3 delta = load3(in.dx, in.dy, in.dz);
+  const Pack r = root(dot(delta, delta));
+  const Pack inv_r = 1.0 / r;
+  const SphereSphereT<Pack> g{delta * inv_r, r, load(in.R_i), load(in.R_j), inv_r};
+  const KinematicsT<Pack> kin{load3(in.vx, in.vy, in.vz), load3(in.wix, in.wiy, in.wiz),
+                              load3(in.wjx, in.wjy, in.wjz)};
+  PairParamsT<Pack> p;
+  p.Y_star = base.Y_star;
+  p.G_star = base.G_star;
+  p.beta = base.beta;
+  p.mu = base.mu;
+  p.mu_r = base.mu_r;
+  p.v_ch = base.v_ch;
+  p.k_coh = base.k_coh;
+  p.vdw = base.vdw;
+  p.R_star = load(in.R_star);
+  p.m_star = load(in.m_star);
+  p.k_hooke = load(in.k_hooke);
+  p.g_hooke = load(in.g_hooke);
+  p.c_gn = load(in.c_gn);
+  p.c_gt = load(in.c_gt);
+  const TouchingResult<Pack> c =
+      Model::touching(g, kin, p, load3(in.xix, in.xiy, in.xiz), dt, load(in.E_t));
+  store3(out.Fx, out.Fy, out.Fz, c.F_i);
+  store3(out.Tix, out.Tiy, out.Tiz, c.T_i);
+  store3(out.Tjx, out.Tjy, out.Tjz, c.T_j);
+  store3(out.xix, out.xiy, out.xiz, c.xi);
+  store(out.E_t, c.E_t);
+  store(out.P_diss, c.P_diss);
+  store(out.P_coh, c.P_coh);
+  store(out.d, c.d);
+}
+}  // namespace
+
+// The pair loop of a step without recording: entries within reach are queued, kLanes of them
+// evaluated at once, and the results applied in list order (so the sums are the same, in the
+// same order, as one pair at a time: bit-identical to pair_forces<Model, true>). A queued pair
+// that turns out not to touch (vdW across a gap, or d = 0 at round-off) is done one at a time.
+template <class Model>
+__attribute__((flatten)) void System::pair_forces_batched(std::size_t i_begin, std::size_t i_end,
+                                                          Vec3* f, Vec3* t, ThreadTally& tally) {
+  const State& s = state_;
+  const double dt = params_.dt;
+  const double list_reach = nlist_.reach();
+  const std::uint32_t* const start = nlist_.start.data();
+  const std::uint32_t* const jj = nlist_.j.data();
+  Vec3* const hist = nlist_.xi.data();
+  double* const spring = nlist_.spring_energy.data();
+  const PairConst* const pc = pair_const_.data();
+  const Vec3* const x = s.x.data();
+  const Vec3* const v = s.v.data();
+  const Vec3* const w = s.w.data();
+  const double* const R = s.R.data();
+  PairParams p = base_;
+  double E_diss = 0, W_coh = 0, max_ratio = tally.max_overlap_ratio;
+  std::size_t touching = 0;
+  // Queue: list entries in order (kApart marks a pair to erase); an entry's row is found from
+  // `start` (rows only increase).
+  constexpr std::uint32_t kApart = 0x80000000u;
+  constexpr int kQueue = 64;  // a batch is evaluated when its lanes or the queue are full
+  std::uint32_t queue[kQueue];
+  int queued = 0;
+  LaneInput in;
+  LaneOutput out;
+  int lanes = 0;
+  std::size_t row = i_begin;  // the row being applied
+  Vec3 f_i = Vec3::Zero(), t_i = Vec3::Zero();
+  const auto apply = [&]() {
+    for (int l = lanes; l < kLanes; ++l) {  // pad with copies of lane 0 (results unused)
+      for (double* a :
+           {in.dx,  in.dy,  in.dz,     in.R_i,    in.R_j,     in.vx,      in.vy,   in.vz,
+            in.wix, in.wiy, in.wiz,    in.wjx,    in.wjy,     in.wjz,     in.xix,  in.xiy,
+            in.xiz, in.E_t, in.R_star, in.m_star, in.k_hooke, in.g_hooke, in.c_gn, in.c_gt})
+        a[l] = a[0];
+    }
+    if (lanes > 0) evaluate_lanes<Model>(in, out, base_, dt);
+    int l = 0;
+    for (int q = 0; q < queued; ++q) {
+      const std::uint32_t item = queue[q];
+      const std::uint32_t k = item & ~kApart;
+      while (k >= start[row + 1]) {
+        f[row] += f_i;
+        t[row] += t_i;
+        f_i.setZero();
+        t_i.setZero();
+        ++row;
+      }
+      if (item & kApart) {  // apart: the history is erased
+        E_diss += spring[k];
+        hist[k].setZero();
+        spring[k] = 0;
+        continue;
+      }
+      const std::uint32_t j = jj[k];
+      const int lane = l++;
+      Vec3 F, T_i, T_j;
+      double d;
+      if (out.d[lane] > 0.0) {
+        F = Vec3(out.Fx[lane], out.Fy[lane], out.Fz[lane]);
+        T_i = Vec3(out.Tix[lane], out.Tiy[lane], out.Tiz[lane]);
+        T_j = Vec3(out.Tjx[lane], out.Tjy[lane], out.Tjz[lane]);
+        hist[k] = Vec3(out.xix[lane], out.xiy[lane], out.xiz[lane]);
+        spring[k] = out.E_t[lane];
+        E_diss += out.P_diss[lane] * dt;
+        W_coh += out.P_coh[lane] * dt;
+        d = out.d[lane];
+        ++touching;
+        const double R_min = std::min(R[row], R[j]);
+        if (d > max_ratio * R_min * (1.0 - 1e-12)) max_ratio = std::max(max_ratio, d / R_min);
+      } else {
+        const Vec3 delta = x[row] - x[j];
+        const double r = std::sqrt(delta.squaredNorm());
+        const double inv_r = 1.0 / r;
+        const SphereSphere g{delta * inv_r, r, R[row], R[j], inv_r};
+        const Kinematics kin{v[row] - v[j], w[row], w[j]};
+        load_pair_part(p, pc[k]);
+        const ContactResult c = Model::evaluate(g, kin, p, hist[k], dt, spring[k]);
+        hist[k] = c.xi;
+        spring[k] = c.E_t;
+        F = c.F_i;
+        T_i = c.T_i;
+        T_j = c.T_j;
+        E_diss += c.P_diss * dt;
+        W_coh += c.P_coh * dt;
+      }
+      f_i += F;
+      f[j] -= F;
+      t_i += T_i;
+      t[j] += T_j;
+    }
+    queued = 0;
+    lanes = 0;
+  };
+  for (std::size_t i = i_begin; i < i_end; ++i) {
+    const Vec3 x_i = x[i], v_i = v[i], w_i = w[i];
+    const double R_i = R[i];
+    for (std::uint32_t k = start[i]; k < start[i + 1]; ++k) {
+      const std::uint32_t j = jj[k];
+      const Vec3 delta = x_i - x[j];
+      const double r2 = delta.squaredNorm();
+      const double reach = R_i + R[j] + list_reach;
+      if (r2 >= reach * reach) {
+        // Apart: only a pair with history needs the ordered pass (most pairs have none).
+        if (has_history(spring[k], hist[k])) {
+          queue[queued++] = k | kApart;
+          if (queued == kQueue) apply();
+        }
+        continue;
+      }
+      queue[queued++] = k;
+      const int l = lanes++;
+      in.dx[l] = delta.x();
+      in.dy[l] = delta.y();
+      in.dz[l] = delta.z();
+      in.R_i[l] = R_i;
+      in.R_j[l] = R[j];
+      in.vx[l] = v_i.x() - v[j].x();
+      in.vy[l] = v_i.y() - v[j].y();
+      in.vz[l] = v_i.z() - v[j].z();
+      in.wix[l] = w_i.x();
+      in.wiy[l] = w_i.y();
+      in.wiz[l] = w_i.z();
+      in.wjx[l] = w[j].x();
+      in.wjy[l] = w[j].y();
+      in.wjz[l] = w[j].z();
+      in.xix[l] = hist[k].x();
+      in.xiy[l] = hist[k].y();
+      in.xiz[l] = hist[k].z();
+      in.E_t[l] = spring[k];
+      const PairConst& c = pc[k];
+      in.R_star[l] = c.R_star;
+      in.m_star[l] = c.m_star;
+      in.k_hooke[l] = c.k_hooke;
+      in.g_hooke[l] = c.g_hooke;
+      in.c_gn[l] = c.c_gn;
+      in.c_gt[l] = c.c_gt;
+      if (lanes == kLanes || queued == kQueue) apply();
+    }
+  }
+  apply();
+  if (row < i_end) {
+    f[row] += f_i;
+    t[row] += t_i;
   }
   tally.E_diss += E_diss;
   tally.W_coh += W_coh;

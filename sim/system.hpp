@@ -170,6 +170,9 @@ class System {
   };
   template <class Model, bool Record>
   void pair_forces(std::size_t i_begin, std::size_t i_end, Vec3* f, Vec3* t, ThreadTally& tally);
+  template <class Model>
+  void pair_forces_batched(std::size_t i_begin, std::size_t i_end, Vec3* f, Vec3* t,
+                           ThreadTally& tally);
   template <class Model, bool Record>
   void wall_forces(std::size_t k_begin, std::size_t k_end, ThreadTally& tally);
   void find_near_walls();

@@ -375,9 +375,9 @@ void check_action_reaction(Rng& rng, int trials) {
     const double dt = 1e-8;
 
     const ContactResult a =
-        Model::evaluate(SphereSphere{n, r, R_i, R_j}, Kinematics{v_rel, w_i, w_j}, p, xi, dt);
+        Model::evaluate(SphereSphere{n, r, R_i, R_j, 1.0 / r}, Kinematics{v_rel, w_i, w_j}, p, xi, dt);
     const ContactResult b =
-        Model::evaluate(SphereSphere{-n, r, R_j, R_i}, Kinematics{-v_rel, w_j, w_i}, p, -xi, dt);
+        Model::evaluate(SphereSphere{-n, r, R_j, R_i, 1.0 / r}, Kinematics{-v_rel, w_j, w_i}, p, -xi, dt);
     REQUIRE(a.touching);
     REQUIRE(b.touching);
     const double F = a.F_i.norm();
@@ -437,7 +437,7 @@ TEST_CASE("contact model composition details", "[laws]") {
   SECTION("apart within the vdW cut-off: only vdW, no history") {
     const double r = R_i + R_j + 3e-7;
     const ContactResult c = HertzAll::evaluate(
-        SphereSphere{n, r, R_i, R_j}, Kinematics{Vec3(0.1, 0, -0.1), Vec3(0, 100, 0), Vec3::Zero()},
+        SphereSphere{n, r, R_i, R_j, 1.0 / r}, Kinematics{Vec3(0.1, 0, -0.1), Vec3(0, 100, 0), Vec3::Zero()},
         p, Vec3(1e-9, 0, 0), 1e-8);
     CHECK(!c.touching);
     CHECK(c.xi == Vec3::Zero());
@@ -452,7 +452,7 @@ TEST_CASE("contact model composition details", "[laws]") {
     const double d = 1e-7;
     const Vec3 w_i(0, 500, 0), w_j(-100, 0, 0);
     const Kinematics kin{Vec3(0, 0, -0.5), w_i, w_j};  // damping makes F_n != F_el
-    const SphereSphere g{n, R_i + R_j - d, R_i, R_j};
+    const SphereSphere g{n, R_i + R_j - d, R_i, R_j, 1.0 / (R_i + R_j - d)};
     const ContactResult with = HertzAll::evaluate(g, kin, p, Vec3::Zero(), 1e-8);
     const ContactResult without = HertzNoRoll::evaluate(g, kin, p, Vec3::Zero(), 1e-8);
     const double Rs = R_i * R_j / (R_i + R_j);

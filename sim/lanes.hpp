@@ -1,0 +1,105 @@
+#pragma once
+// One contact, or kLanes contacts at once. The contact laws are templates over the number type:
+// S = double with V = Vec3 for one contact, S = Pack with V = PackVec3 for a batch of contacts in
+// the pair loop (one instruction per operation for all lanes). The helpers below are the only
+// operations the laws use, and both versions perform the same IEEE operations in the same order,
+// so a lane's result is bit-identical to the single-contact result (tests/test_lanes.cpp).
+// Conditions are selects (choose), not branches: both values are computed, the one not taken
+// may be inf or NaN.
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+
+#include "sim/types.hpp"
+
+namespace cohpack {
+
+constexpr int kLanes = 8;
+using Pack = double __attribute__((vector_size(8 * kLanes)));
+using PackMask = std::int64_t __attribute__((vector_size(8 * kLanes)));
+
+struct PackVec3 {
+  Pack x, y, z;
+};
+inline PackVec3 operator+(const PackVec3& a, const PackVec3& b) {
+  return {a.x + b.x, a.y + b.y, a.z + b.z};
+}
+inline PackVec3 operator-(const PackVec3& a, const PackVec3& b) {
+  return {a.x - b.x, a.y - b.y, a.z - b.z};
+}
+inline PackVec3 operator*(const Pack& s, const PackVec3& a) {
+  return {s * a.x, s * a.y, s * a.z};
+}
+inline PackVec3 operator*(const PackVec3& a, const Pack& s) {
+  return {a.x * s, a.y * s, a.z * s};
+}
+inline PackVec3 operator*(double s, const PackVec3& a) {
+  return {s * a.x, s * a.y, s * a.z};
+}
+inline PackVec3 operator*(const PackVec3& a, double s) {
+  return {a.x * s, a.y * s, a.z * s};
+}
+
+// Eigen's order: (a0 b0 + a1 b1) + a2 b2.
+inline double dot(const Vec3& a, const Vec3& b) {
+  return a.dot(b);
+}
+inline Pack dot(const PackVec3& a, const PackVec3& b) {
+  return (a.x * b.x + a.y * b.y) + a.z * b.z;
+}
+inline Vec3 cross(const Vec3& a, const Vec3& b) {
+  return a.cross(b);
+}
+inline PackVec3 cross(const PackVec3& a, const PackVec3& b) {
+  return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
+}
+
+inline double root(double a) {
+  return std::sqrt(a);
+}
+inline Pack root(const Pack& a) {
+  Pack r;
+  for (int l = 0; l < kLanes; ++l) r[l] = __builtin_sqrt(a[l]);
+  return r;
+}
+// |a| (fabs: clears the sign bit, also of -0 and NaN).
+inline double magnitude(double a) {
+  return std::abs(a);
+}
+inline Pack magnitude(const Pack& a) {
+  PackMask bits;
+  std::memcpy(&bits, &a, sizeof bits);
+  bits &= INT64_MAX;
+  Pack r;
+  std::memcpy(&r, &bits, sizeof r);
+  return r;
+}
+
+inline double choose(bool c, double a, double b) {
+  return c ? a : b;
+}
+inline Vec3 choose(bool c, const Vec3& a, const Vec3& b) {
+  return Vec3(c ? a.x() : b.x(), c ? a.y() : b.y(), c ? a.z() : b.z());
+}
+inline Pack choose(const PackMask& c, const Pack& a, const Pack& b) {
+  return c ? a : b;
+}
+inline PackVec3 choose(const PackMask& c, const PackVec3& a, const PackVec3& b) {
+  return {c ? a.x : b.x, c ? a.y : b.y, c ? a.z : b.z};
+}
+
+// The vector type that goes with a number type.
+template <class S>
+struct Lanes;
+template <>
+struct Lanes<double> {
+  using V = Vec3;
+  static Vec3 zero3() { return Vec3::Zero(); }
+};
+template <>
+struct Lanes<Pack> {
+  using V = PackVec3;
+  static PackVec3 zero3() { return {Pack{}, Pack{}, Pack{}}; }
+};
+
+}  // namespace cohpack
