@@ -44,6 +44,21 @@ struct PairParamsT {
 };
 using PairParams = PairParamsT<double>;
 
+// The run-wide fields of base; the per-pair ones (R*, m*, the derived constants) left zero.
+template <class S>
+PairParamsT<S> run_wide(const PairParams& base) {
+  PairParamsT<S> p;
+  p.Y_star = base.Y_star;
+  p.G_star = base.G_star;
+  p.beta = base.beta;
+  p.mu = base.mu;
+  p.mu_r = base.mu_r;
+  p.v_ch = base.v_ch;
+  p.k_coh = base.k_coh;
+  p.vdw = base.vdw;
+  return p;
+}
+
 // Result of a normal law: the force and the tangential coefficients it implies.
 template <class S = double>
 struct NormalForceT {

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <stdexcept>
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -111,14 +112,16 @@ PairParams System::wall_params(std::size_t i) const {
 }
 
 void System::cache_pair_constants() {
+  // pair_forces_batched marks queued entries with the top bit of their index.
+  if (nlist_.pair_count() >= (std::size_t(1) << 31))
+    throw std::length_error("the neighbour list has 2^31 or more pairs");
   pair_const_.resize(nlist_.pair_count());
   for (std::size_t i = 0; i < state_.size(); ++i)
     for (std::uint32_t k = nlist_.start[i]; k < nlist_.start[i + 1]; ++k)
       pair_const_[k] = constants_of(pair_params(i, nlist_.j[k]));
-  if (wall_const_.size() != state_.size()) {
-    wall_const_.resize(state_.size());
-    for (std::size_t i = 0; i < state_.size(); ++i) wall_const_[i] = constants_of(wall_params(i));
-  }
+  // Always, not only when the size changes: a re-order or a restored snapshot permutes particles.
+  wall_const_.resize(state_.size());
+  for (std::size_t i = 0; i < state_.size(); ++i) wall_const_[i] = constants_of(wall_params(i));
 }
 
 // flatten: every law, Eigen expression and the composition are inlined into the loop, so the
@@ -245,15 +248,7 @@ inline void evaluate_lanes(const LaneInput& in, LaneOutput& out, const PairParam
   const SphereSphereT<Pack> g{delta * inv_r, r, load(in.R_i), load(in.R_j), inv_r};
   const KinematicsT<Pack> kin{load3(in.vx, in.vy, in.vz), load3(in.wix, in.wiy, in.wiz),
                               load3(in.wjx, in.wjy, in.wjz)};
-  PairParamsT<Pack> p;
-  p.Y_star = base.Y_star;
-  p.G_star = base.G_star;
-  p.beta = base.beta;
-  p.mu = base.mu;
-  p.mu_r = base.mu_r;
-  p.v_ch = base.v_ch;
-  p.k_coh = base.k_coh;
-  p.vdw = base.vdw;
+  PairParamsT<Pack> p = run_wide<Pack>(base);
   p.R_star = load(in.R_star);
   p.m_star = load(in.m_star);
   p.k_hooke = load(in.k_hooke);
@@ -307,7 +302,7 @@ __attribute__((flatten)) void System::pair_forces_batched(std::size_t i_begin, s
   std::size_t row = i_begin;  // the row being applied
   Vec3 f_i = Vec3::Zero(), t_i = Vec3::Zero();
   const auto apply = [&]() {
-    for (int l = lanes; l < kLanes; ++l) {  // pad with copies of lane 0 (results unused)
+    for (int l = lanes; l < kLanes && lanes > 0; ++l) {  // pad with lane 0 (results unused)
       for (double* a :
            {in.dx,  in.dy,  in.dz,     in.R_i,    in.R_j,     in.vx,      in.vy,   in.vz,
             in.wix, in.wiy, in.wiz,    in.wjx,    in.wjy,     in.wjz,     in.xix,  in.xiy,
@@ -505,8 +500,9 @@ void System::sort_particles() {
   const std::size_t N = s.size();
   const double h = 2.0 * s.max_radius();
   if (N < 2 || !(h > 0)) return;
-  const auto cell = [h](double x) {
-    return std::uint64_t(std::clamp(std::floor(x / h), 0.0, double(0x1fffff)));
+  const auto cell = [h](double x) {  // (a NaN position, before the blow-up guard sees it: 0)
+    const double c = std::floor(x / h);
+    return c > 0 ? std::uint64_t(std::min(c, double(0x1fffff))) : std::uint64_t(0);
   };
   std::vector<std::uint64_t> key(N);
   for (std::size_t i = 0; i < N; ++i)
@@ -538,7 +534,6 @@ void System::sort_particles() {
   permute(s.t, 1);
   permute(wall_xi_, 6);
   permute(wall_energy_, 6);
-  wall_const_.clear();  // per particle: recomputed for the new order
 
   std::vector<std::uint32_t> new_of(N);
   for (std::size_t i = 0; i < N; ++i) new_of[order[i]] = std::uint32_t(i);

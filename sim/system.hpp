@@ -202,8 +202,7 @@ class System {
   std::vector<double> wall_energy_;  // tangential spring energy per particle per wall [J]
   std::vector<NearWall> near_wall_;
   std::vector<PairConst> pair_const_;  // aligned with the neighbour-list entries
-  std::vector<PairConst>
-      wall_const_;  // per particle  // sorted by particle; rebuilt with the neighbour list
+  std::vector<PairConst> wall_const_;  // per particle; recomputed with the list-derived data
   std::vector<ContactRecord> contacts_;
   bool record_ = false;
   std::size_t touching_ = 0;

@@ -1,7 +1,8 @@
 // The pair loop evaluates kLanes touching contacts at once (Pack numbers, sim/lanes.hpp) with the
 // same law templates as one contact. Every lane must equal the one-contact result bit for bit,
-// for every model combination, including sliding contacts, contacts without relative spin
-// (the CDT torque's 0/0 case) and contacts under vdW.
+// for every model combination (touching lanes, with and without vdW), including sliding contacts
+// and contacts without relative spin (the CDT torque's 0/0 case). Pairs that do not touch take
+// the one-contact path in the pair loop; tests/test_system.cpp compares whole runs.
 #include <catch2/catch.hpp>
 
 #include <cmath>
@@ -84,15 +85,7 @@ void check_model(Rng& rng) {
     const KinematicsT<Pack> k{pack3([](const Draw& d) { return d.v_rel; }),
                               pack3([](const Draw& d) { return d.w_i; }),
                               pack3([](const Draw& d) { return d.w_j; })};
-    PairParamsT<Pack> p;
-    p.Y_star = base.Y_star;
-    p.G_star = base.G_star;
-    p.beta = base.beta;
-    p.mu = base.mu;
-    p.mu_r = base.mu_r;
-    p.v_ch = base.v_ch;
-    p.k_coh = base.k_coh;
-    p.vdw = base.vdw;
+    PairParamsT<Pack> p = run_wide<Pack>(base);
     p.R_star = pack([](const Draw& d) { return d.p.R_star; });
     p.m_star = pack([](const Draw& d) { return d.p.m_star; });
     p.k_hooke = pack([](const Draw& d) { return d.p.k_hooke; });

@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <numbers>
 #include <string>
 #include <vector>
@@ -465,6 +466,68 @@ TEST_CASE("2 threads: spatial re-ordering at rebuilds keeps the history and the 
   CHECK(std::is_sorted(ids.begin(), ids.end()));
   CHECK(two.state.id !=
         one.state.id);  // round-off from the summation order, grown by the collisions
+}
+
+// A snapshot restored into a fresh System (what a checkpoint does) must step on bit-identically,
+// also on 2 threads where the fresh System first sorts the snapshot's particles by their current
+// positions (an order that differs from the snapshot's once particles have moved since the list
+// build). And recording the contacts (output steps: the one-contact pair loop) must not change
+// the run (the other steps: the batched loop), vdW pairs across a gap included.
+TEST_CASE("restored snapshots and recorded steps continue bit-identically (1 and 2 threads)",
+          "[system]") {
+  SolverParams p;
+  p.dt = 1e-8;
+  p.gravity = Vec3(0, 0, -9.81);
+  p.box = Box{0.8e-3, 0.8e-3, 0.8e-3};
+  p.material = iron();
+  p.normal = NormalModel::Hertz;
+  p.sjkr = true;
+  p.k_coh = 0.28;
+  p.vdw = true;
+  p.vdw_params = VdwParams{21.1e-20, 1e-10, 1e-6};
+  p.rolling = true;
+  p.wall_sjkr = true;
+  p.wall_vdw = true;
+  const State init = random_gas(particles(500, Distribution::Uniform, 40e-6, 10e-6), p.box, 0.3, 6);
+  const auto same = [](const State& a, const State& b) {
+    return a.id == b.id && a.x == b.x && a.v == b.v && a.w == b.w && a.f == b.f;
+  };
+  for (const int threads : {1, 2}) {
+    CAPTURE(threads);
+    p.threads = threads;
+    System a(p, init), recorded(p, init);
+    recorded.set_record_contacts(true);
+    std::unique_ptr<System> b;  // restored from a's snapshot, stepped beside a
+    int b_steps = 0;
+    long restores = 0, reordered = 0, mismatches = 0;
+    for (int k = 1; k <= 8000; ++k) {
+      a.step();
+      recorded.step();
+      if (b) {
+        b->step();
+        if (++b_steps == 200) {
+          ++restores;
+          if (!same(a.state(), b->state())) ++mismatches;
+          if (a.energies().dissipated != b->energies().dissipated) ++mismatches;
+          b.reset();
+        }
+      }
+      if (k % 1000 == 0 && !b) {
+        const SystemSnapshot snap = a.snapshot();
+        b = std::make_unique<System>(p, snap.state);
+        if (b->state().id != snap.state.id) ++reordered;  // the fresh System sorted differently
+        b->restore(snap);
+        b_steps = 0;
+      }
+    }
+    // The uninterrupted run against the one that recorded every step.
+    CHECK(same(a.state(), recorded.state()));
+    CHECK(a.energies().dissipated == recorded.energies().dissipated);
+    CHECK(recorded.contacts().size() > 30);
+    INFO("restores " << restores << ", re-ordered by the fresh System " << reordered);
+    CHECK(mismatches == 0);
+    if (threads == 2) CHECK(reordered >= 2);
+  }
 }
 
 TEST_CASE("insertion: radii distributions", "[system]") {
