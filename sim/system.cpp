@@ -10,6 +10,16 @@
 #include <omp.h>
 #endif
 
+// The hot loops are flattened: every law, Eigen expression and the composition is inlined, so
+// the per-pair temporaries live in registers. Not in sanitizer builds: there flattening made this
+// file take over 20 minutes and 4 GB to compile (under 2 minutes without), and inlining does not
+// change what the sanitizers check.
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define COHPACK_FLATTEN
+#else
+#define COHPACK_FLATTEN __attribute__((flatten))
+#endif
+
 namespace cohpack {
 
 namespace {
@@ -124,12 +134,11 @@ void System::cache_pair_constants() {
   for (std::size_t i = 0; i < state_.size(); ++i) wall_const_[i] = constants_of(wall_params(i));
 }
 
-// flatten: every law, Eigen expression and the composition are inlined into the loop, so the
-// per-pair temporaries live in registers (GCC left tangential_history and the cross products as
-// calls, a third of the pair time).
+// Flattened (COHPACK_FLATTEN: GCC had left tangential_history and the cross products as calls,
+// a third of the pair time).
 template <class Model, bool Record>
-__attribute__((flatten)) void System::pair_forces(std::size_t i_begin, std::size_t i_end, Vec3* f,
-                                                  Vec3* t, ThreadTally& tally) {
+COHPACK_FLATTEN void System::pair_forces(std::size_t i_begin, std::size_t i_end, Vec3* f, Vec3* t,
+                                         ThreadTally& tally) {
   if constexpr (!Record) {
     pair_forces_batched<Model>(i_begin, i_end, f, t, tally);
     return;
@@ -273,8 +282,8 @@ inline void evaluate_lanes(const LaneInput& in, LaneOutput& out, const PairParam
 // same order, as one pair at a time: bit-identical to pair_forces<Model, true>). A queued pair
 // that turns out not to touch (vdW across a gap, or d = 0 at round-off) is done one at a time.
 template <class Model>
-__attribute__((flatten)) void System::pair_forces_batched(std::size_t i_begin, std::size_t i_end,
-                                                          Vec3* f, Vec3* t, ThreadTally& tally) {
+COHPACK_FLATTEN void System::pair_forces_batched(std::size_t i_begin, std::size_t i_end, Vec3* f,
+                                                 Vec3* t, ThreadTally& tally) {
   const State& s = state_;
   const double dt = params_.dt;
   const double list_reach = nlist_.reach();
@@ -425,8 +434,8 @@ __attribute__((flatten)) void System::pair_forces_batched(std::size_t i_begin, s
 }
 
 template <class Model, bool Record>
-__attribute__((flatten)) void System::wall_forces(std::size_t k_begin, std::size_t k_end,
-                                                  ThreadTally& tally) {
+COHPACK_FLATTEN void System::wall_forces(std::size_t k_begin, std::size_t k_end,
+                                         ThreadTally& tally) {
   State& s = state_;
   const double dt = params_.dt;
   const double reach = Model::vdw ? params_.vdw_params.cutoff : 0.0;
