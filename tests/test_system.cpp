@@ -393,12 +393,10 @@ TEST_CASE("the same initial state gives bit-identical runs", "[system]") {
   }
 }
 
-// With several threads the solver re-orders the particles spatially at every list build,
-// carrying each pair's tangential spring into the new indices (-xi when the pair's order flips).
-// A sticky gas forms clusters that drift across the sorting cells while their contacts hold:
-// the 2-thread run, re-sorted many times, must follow the 1-thread run particle by particle.
-TEST_CASE("2 threads: spatial re-ordering at rebuilds keeps the history and the trajectories",
-          "[system]") {
+namespace {
+// A sticky gas (Hertz + SJKR + vdW + CDT, walls with SJKR) in a 0.8 mm box: colliding pairs stick,
+// clusters drift across the sorting cells while their contacts hold.
+SolverParams sticky_gas_params() {
   SolverParams p;
   p.dt = 1e-8;
   p.gravity = Vec3(0, 0, -9.81);
@@ -411,6 +409,18 @@ TEST_CASE("2 threads: spatial re-ordering at rebuilds keeps the history and the 
   p.vdw_params = VdwParams{21.1e-20, 1e-10, 1e-6};
   p.rolling = true;
   p.wall_sjkr = true;
+  return p;
+}
+
+}  // namespace
+
+// With several threads the solver re-orders the particles spatially at every list build,
+// carrying each pair's tangential spring into the new indices (-xi when the pair's order flips).
+// A sticky gas forms clusters that drift across the sorting cells while their contacts hold:
+// the 2-thread run, re-sorted many times, must follow the 1-thread run particle by particle.
+TEST_CASE("2 threads: spatial re-ordering at rebuilds keeps the history and the trajectories",
+          "[system]") {
+  SolverParams p = sticky_gas_params();
   const State init = random_gas(particles(500, Distribution::Uniform, 40e-6, 10e-6), p.box, 0.3, 5);
   constexpr int kSteps = 12000;
   struct Result {
@@ -475,18 +485,7 @@ TEST_CASE("2 threads: spatial re-ordering at rebuilds keeps the history and the 
 // the run (the other steps: the batched loop), vdW pairs across a gap included.
 TEST_CASE("restored snapshots and recorded steps continue bit-identically (1 and 2 threads)",
           "[system]") {
-  SolverParams p;
-  p.dt = 1e-8;
-  p.gravity = Vec3(0, 0, -9.81);
-  p.box = Box{0.8e-3, 0.8e-3, 0.8e-3};
-  p.material = iron();
-  p.normal = NormalModel::Hertz;
-  p.sjkr = true;
-  p.k_coh = 0.28;
-  p.vdw = true;
-  p.vdw_params = VdwParams{21.1e-20, 1e-10, 1e-6};
-  p.rolling = true;
-  p.wall_sjkr = true;
+  SolverParams p = sticky_gas_params();
   p.wall_vdw = true;
   const State init = random_gas(particles(500, Distribution::Uniform, 40e-6, 10e-6), p.box, 0.3, 6);
   const auto same = [](const State& a, const State& b) {
