@@ -26,17 +26,19 @@ struct SphereSphereT {
 using SphereSphere = SphereSphereT<double>;
 
 // Partner j is a fixed plane (a wall).
-struct SpherePlane {
-  using number = double;
-  Vec3 n;    // unit normal from the wall to the centre
-  double h;  // centre-to-plane distance [m]
-  double R_i;
-  double overlap() const { return R_i - h; }
-  double gap() const { return h - R_i; }
-  double lever_j(double) const { return 0.0; }
-  double cohesion_area() const { return sjkr_area_sphere_plane(R_i, h); }
-  double vdw(const VdwParams& p) const { return vdw_sphere_plane(gap(), R_i, p); }
+template <class S = double>
+struct SpherePlaneT {
+  using number = S;
+  typename Lanes<S>::V n;  // unit normal from the wall to the centre
+  S h;                     // centre-to-plane distance [m]
+  S R_i;
+  S overlap() const { return R_i - h; }
+  S gap() const { return h - R_i; }
+  S lever_j(S) const { return S{}; }
+  S cohesion_area() const { return sjkr_area_sphere_plane(R_i, h); }
+  S vdw(const VdwParams& p) const { return vdw_sphere_plane(gap(), R_i, p); }
 };
+using SpherePlane = SpherePlaneT<double>;
 
 // Relative kinematics at the contact (half-step velocities of the integrator).
 template <class S = double>
@@ -129,6 +131,34 @@ struct ContactModel {
       out.T_j = out.T_j + T_r;
       out.P_diss = out.P_diss + dot(T_r, w_rel);
     }
+    return out;
+  }
+
+  // Any contact within reach, for kLanes pairs at once (or one): the values evaluate() gives,
+  // by selects. Apart lanes: at most vdW across the gap, history erased.
+  template <class Geometry, class S = typename Geometry::number>
+  static TouchingResult<S> evaluate_any(const Geometry& g, const KinematicsT<S>& k,
+                                        const PairParamsT<S>& p, const typename Lanes<S>::V& xi,
+                                        double dt, std::type_identity_t<S> E_t_in) {
+    using V = typename Lanes<S>::V;
+    const TouchingResult<S> c = touching(g, k, p, xi, dt, E_t_in);
+    const auto on = c.d > 0.0;
+    const V zero3 = Lanes<S>::zero3();
+    const S zero{};
+    S F_coh{};
+    if constexpr (Vdw) F_coh = g.vdw(p.vdw);
+    TouchingResult<S> out;
+    out.d = c.d;
+    out.F_i = choose(on, c.F_i, (-F_coh) * g.n);
+    out.T_i = choose(on, c.T_i, zero3);
+    out.T_j = choose(on, c.T_j, zero3);
+    out.xi = choose(on, c.xi, zero3);
+    out.F_t = choose(on, c.F_t, zero3);
+    out.E_t = choose(on, c.E_t, zero);
+    out.F_n = choose(on, c.F_n, zero);
+    out.F_coh = choose(on, c.F_coh, F_coh);
+    out.P_diss = choose(on, c.P_diss, E_t_in * (1.0 / dt));
+    out.P_coh = choose(on, c.P_coh, (-F_coh) * dot(k.v_rel, g.n));
     return out;
   }
 

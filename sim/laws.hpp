@@ -174,7 +174,8 @@ inline S sjkr_area_sphere_sphere_inv(S r, std::type_identity_t<S> inv_r,
          (r + R_i + R_j) * (inv_r * inv_r);
 }
 // SJKR contact area of a sphere whose centre is h from a plane: pi (R^2 - h^2) [m^2].
-inline double sjkr_area_sphere_plane(double R, double h) {
+template <class S>
+inline S sjkr_area_sphere_plane(S R, std::type_identity_t<S> h) {
   return 3.14159265358979323846 * (R * R - h * h);
 }
 // SJKR cohesive force magnitude k A (Eq. 7), attractive [N].
@@ -197,11 +198,13 @@ inline S vdw_sphere_sphere(S h, std::type_identity_t<S> R_i, std::type_identity_
   return choose(h > p.cutoff, zero, F);
 }
 // Sphere-plane van der Waals: 2 H_a R^3 / (3 h^2 (h + 2R)^2), same clamp and cut-off [N].
-inline double vdw_sphere_plane(double h, double R, const VdwParams& p) {
-  if (h > p.cutoff) return 0.0;
-  h = h > p.h_min ? h : p.h_min;
-  const double q = h + 2.0 * R;
-  return 2.0 * p.H_a * R * R * R / (3.0 * h * h * q * q);
+template <class S>
+inline S vdw_sphere_plane(S h, std::type_identity_t<S> R, const VdwParams& p) {
+  const S zero{};
+  const S h_c = choose(h > p.h_min, h, zero + p.h_min);
+  const S q = h_c + 2.0 * R;
+  const S F = 2.0 * p.H_a * R * R * R / (3.0 * h_c * h_c * q * q);
+  return choose(h > p.cutoff, zero, F);
 }
 
 // CDT rolling resistance (Eq. 12): T = mu_r F_el R* w_rel/|w_rel| with its component along n

@@ -59,6 +59,10 @@ System::System(SolverParams params, State state)
   base_.k_coh = params_.k_coh;
   base_.vdw = params_.vdw_params;
   if (params_.skin <= 0) params_.skin = 0.5 * state_.mean_radius();
+  // Small: a near list holds little more than the touching pairs, and it is rebuilt (a pass
+  // over the list) only after a particle moves 0.45 x near_skin, ~700 steps at 0.1 m/s here.
+  if (params_.near_skin <= 0) params_.near_skin = 0.02 * state_.mean_radius();
+  params_.near_skin = std::min(params_.near_skin, params_.skin);
   threads_ = std::max(1, params_.threads);
   nlist_.configure(params_.vdw ? params_.vdw_params.cutoff : 0.0, params_.skin);
   wall_xi_.assign(6 * state_.size(), Vec3::Zero());
@@ -100,9 +104,10 @@ void System::restore(const SystemSnapshot& snap) {
   steps_ = snap.steps;
   touching_ = std::size_t(snap.touching);
   max_overlap_ratio_ = snap.max_overlap_ratio;
-  // Thread split, near-wall list and pair constants follow from the restored list.
+  // Thread split, near-wall list, pair constants and near lists follow from the restored list.
   split_build_ = -1;
   pair_split_.clear();
+  near_stale_ = true;
 }
 
 PairParams System::pair_params(std::size_t i, std::size_t j) const {
@@ -122,9 +127,9 @@ PairParams System::wall_params(std::size_t i) const {
 }
 
 void System::cache_pair_constants() {
-  // pair_forces_batched marks queued entries with the top bit of their index.
-  if (nlist_.pair_count() >= (std::size_t(1) << 31))
-    throw std::length_error("the neighbour list has 2^31 or more pairs");
+  // The batched loops gather with 32-bit signed offsets (6 doubles per pair constant record).
+  if (nlist_.pair_count() >= (std::size_t(1) << 31) / 8 || state_.size() >= (std::size_t(1) << 27))
+    throw std::length_error("the neighbour list has 2^28 or more pairs, or 2^27 or more particles");
   pair_const_.resize(nlist_.pair_count());
   for (std::size_t i = 0; i < state_.size(); ++i)
     for (std::uint32_t k = nlist_.start[i]; k < nlist_.start[i + 1]; ++k)
@@ -136,13 +141,9 @@ void System::cache_pair_constants() {
 
 // Flattened (COHPACK_FLATTEN: GCC had left tangential_history and the cross products as calls,
 // a third of the pair time).
-template <class Model, bool Record>
-COHPACK_FLATTEN void System::pair_forces(std::size_t i_begin, std::size_t i_end, Vec3* f, Vec3* t,
-                                         ThreadTally& tally) {
-  if constexpr (!Record) {
-    pair_forces_batched<Model>(i_begin, i_end, f, t, tally);
-    return;
-  }
+template <class Model>
+COHPACK_FLATTEN void System::pair_forces_recording(std::size_t i_begin, std::size_t i_end, Vec3* f,
+                                                   Vec3* t, ThreadTally& tally) {
   const State& s = state_;
   const double dt = params_.dt;
   const double list_reach = nlist_.reach();
@@ -161,8 +162,6 @@ COHPACK_FLATTEN void System::pair_forces(std::size_t i_begin, std::size_t i_end,
   for (std::size_t i = i_begin; i < i_end; ++i) {
     const Vec3 x_i = x[i], v_i = v[i], w_i = w[i];
     const double R_i = R[i];
-    // i's own sums are kept here and added once: f[i] is not reloaded after every f[j] store.
-    Vec3 f_i = Vec3::Zero(), t_i = Vec3::Zero();
     for (std::uint32_t k = start[i]; k < start[i + 1]; ++k) {
       const std::uint32_t j = jj[k];
       const Vec3 delta = x_i - x[j];
@@ -185,9 +184,9 @@ COHPACK_FLATTEN void System::pair_forces(std::size_t i_begin, std::size_t i_end,
       const ContactResult c = Model::evaluate(g, kin, p, hist[k], dt, spring[k]);
       hist[k] = c.xi;
       spring[k] = c.E_t;
-      f_i += c.F_i;
+      f[i] += c.F_i;
       f[j] -= c.F_i;
-      t_i += c.T_i;
+      t[i] += c.T_i;
       t[j] += c.T_j;
       E_diss += c.P_diss * dt;
       W_coh += c.P_coh * dt;
@@ -197,15 +196,11 @@ COHPACK_FLATTEN void System::pair_forces(std::size_t i_begin, std::size_t i_end,
         const double R_min = std::min(R_i, R[j]);
         if (c.d > max_ratio * R_min * (1.0 - 1e-12)) max_ratio = std::max(max_ratio, c.d / R_min);
       }
-      if constexpr (Record) {
-        if (c.touching || c.F_coh != 0.0)
-          tally.contacts.push_back({std::uint32_t(i), std::int32_t(j),
-                                    x[j] + (R[j] - 0.5 * c.d) * g.n, g.n, c.F_n, c.F_t, c.F_coh,
-                                    c.d});
-      }
+      if (c.touching || c.F_coh != 0.0)
+        tally.contacts.push_back({std::uint32_t(i), std::int32_t(j),
+                                  x[j] + (R[j] - 0.5 * c.d) * g.n, g.n, c.F_n, c.F_t, c.F_coh,
+                                  c.d});
     }
-    f[i] += f_i;
-    t[i] += t_i;
   }
   tally.E_diss += E_diss;
   tally.W_coh += W_coh;
@@ -213,229 +208,9 @@ COHPACK_FLATTEN void System::pair_forces(std::size_t i_begin, std::size_t i_end,
   tally.max_overlap_ratio = max_ratio;
 }
 
-namespace {
-// kLanes list entries within reach, as the contact laws take them (sim/lanes.hpp).
-struct LaneInput {
-  double dx[kLanes], dy[kLanes], dz[kLanes];  // x_i - x_j [m]
-  double R_i[kLanes], R_j[kLanes];
-  double vx[kLanes], vy[kLanes], vz[kLanes];  // v_i - v_j [m/s]
-  double wix[kLanes], wiy[kLanes], wiz[kLanes], wjx[kLanes], wjy[kLanes], wjz[kLanes];
-  double xix[kLanes], xiy[kLanes], xiz[kLanes], E_t[kLanes];
-  double R_star[kLanes], m_star[kLanes], k_hooke[kLanes], g_hooke[kLanes], c_gn[kLanes],
-      c_gt[kLanes];
-};
-struct LaneOutput {
-  double Fx[kLanes], Fy[kLanes], Fz[kLanes];
-  double Tix[kLanes], Tiy[kLanes], Tiz[kLanes], Tjx[kLanes], Tjy[kLanes], Tjz[kLanes];
-  double xix[kLanes], xiy[kLanes], xiz[kLanes];
-  double E_t[kLanes], P_diss[kLanes], P_coh[kLanes], d[kLanes];
-};
-inline Pack load(const double* a) {
-  Pack v;
-  std::memcpy(&v, a, sizeof v);
-  return v;
-}
-inline void store(double* a, const Pack& v) {
-  std::memcpy(a, &v, sizeof v);
-}
-inline PackVec3 load3(const double* x, const double* y, const double* z) {
-  return {load(x), load(y), load(z)};
-}
-inline void store3(double* x, double* y, double* z, const PackVec3& v) {
-  store(x, v.x);
-  store(y, v.y);
-  store(z, v.z);
-}
-
-// The touching composition for kLanes pairs at once: the same operations as one pair's.
 template <class Model>
-inline void evaluate_lanes(const LaneInput& in, LaneOutput& out, const PairParams& base,
-                           double dt) {
-  const PackVec3 delta = load3(in.dx, in.dy, in.dz);
-  const Pack r = root(dot(delta, delta));
-  const Pack inv_r = 1.0 / r;
-  const SphereSphereT<Pack> g{delta * inv_r, r, load(in.R_i), load(in.R_j), inv_r};
-  const KinematicsT<Pack> kin{load3(in.vx, in.vy, in.vz), load3(in.wix, in.wiy, in.wiz),
-                              load3(in.wjx, in.wjy, in.wjz)};
-  PairParamsT<Pack> p = run_wide<Pack>(base);
-  p.R_star = load(in.R_star);
-  p.m_star = load(in.m_star);
-  p.k_hooke = load(in.k_hooke);
-  p.g_hooke = load(in.g_hooke);
-  p.c_gn = load(in.c_gn);
-  p.c_gt = load(in.c_gt);
-  const TouchingResult<Pack> c =
-      Model::touching(g, kin, p, load3(in.xix, in.xiy, in.xiz), dt, load(in.E_t));
-  store3(out.Fx, out.Fy, out.Fz, c.F_i);
-  store3(out.Tix, out.Tiy, out.Tiz, c.T_i);
-  store3(out.Tjx, out.Tjy, out.Tjz, c.T_j);
-  store3(out.xix, out.xiy, out.xiz, c.xi);
-  store(out.E_t, c.E_t);
-  store(out.P_diss, c.P_diss);
-  store(out.P_coh, c.P_coh);
-  store(out.d, c.d);
-}
-}  // namespace
-
-// The pair loop of a step without recording: entries within reach are queued, kLanes of them
-// evaluated at once, and the results applied in list order (so the sums are the same, in the
-// same order, as one pair at a time: bit-identical to pair_forces<Model, true>). A queued pair
-// that turns out not to touch (vdW across a gap, or d = 0 at round-off) is done one at a time.
-template <class Model>
-COHPACK_FLATTEN void System::pair_forces_batched(std::size_t i_begin, std::size_t i_end, Vec3* f,
-                                                 Vec3* t, ThreadTally& tally) {
-  const State& s = state_;
-  const double dt = params_.dt;
-  const double list_reach = nlist_.reach();
-  const std::uint32_t* const start = nlist_.start.data();
-  const std::uint32_t* const jj = nlist_.j.data();
-  Vec3* const hist = nlist_.xi.data();
-  double* const spring = nlist_.spring_energy.data();
-  const PairConst* const pc = pair_const_.data();
-  const Vec3* const x = s.x.data();
-  const Vec3* const v = s.v.data();
-  const Vec3* const w = s.w.data();
-  const double* const R = s.R.data();
-  PairParams p = base_;
-  double E_diss = 0, W_coh = 0, max_ratio = tally.max_overlap_ratio;
-  std::size_t touching = 0;
-  // Queue: list entries in order (kApart marks a pair to erase); an entry's row is found from
-  // `start` (rows only increase).
-  constexpr std::uint32_t kApart = 0x80000000u;
-  constexpr int kQueue = 64;  // a batch is evaluated when its lanes or the queue are full
-  std::uint32_t queue[kQueue];
-  int queued = 0;
-  LaneInput in;
-  LaneOutput out;
-  int lanes = 0;
-  std::size_t row = i_begin;  // the row being applied
-  Vec3 f_i = Vec3::Zero(), t_i = Vec3::Zero();
-  const auto apply = [&]() {
-    for (int l = lanes; l < kLanes && lanes > 0; ++l) {  // pad with lane 0 (results unused)
-      for (double* a :
-           {in.dx,  in.dy,  in.dz,     in.R_i,    in.R_j,     in.vx,      in.vy,   in.vz,
-            in.wix, in.wiy, in.wiz,    in.wjx,    in.wjy,     in.wjz,     in.xix,  in.xiy,
-            in.xiz, in.E_t, in.R_star, in.m_star, in.k_hooke, in.g_hooke, in.c_gn, in.c_gt})
-        a[l] = a[0];
-    }
-    if (lanes > 0) evaluate_lanes<Model>(in, out, base_, dt);
-    int l = 0;
-    for (int q = 0; q < queued; ++q) {
-      const std::uint32_t item = queue[q];
-      const std::uint32_t k = item & ~kApart;
-      while (k >= start[row + 1]) {
-        f[row] += f_i;
-        t[row] += t_i;
-        f_i.setZero();
-        t_i.setZero();
-        ++row;
-      }
-      if (item & kApart) {  // apart: the history is erased
-        E_diss += spring[k];
-        hist[k].setZero();
-        spring[k] = 0;
-        continue;
-      }
-      const std::uint32_t j = jj[k];
-      const int lane = l++;
-      Vec3 F, T_i, T_j;
-      double d;
-      if (out.d[lane] > 0.0) {
-        F = Vec3(out.Fx[lane], out.Fy[lane], out.Fz[lane]);
-        T_i = Vec3(out.Tix[lane], out.Tiy[lane], out.Tiz[lane]);
-        T_j = Vec3(out.Tjx[lane], out.Tjy[lane], out.Tjz[lane]);
-        hist[k] = Vec3(out.xix[lane], out.xiy[lane], out.xiz[lane]);
-        spring[k] = out.E_t[lane];
-        E_diss += out.P_diss[lane] * dt;
-        W_coh += out.P_coh[lane] * dt;
-        d = out.d[lane];
-        ++touching;
-        const double R_min = std::min(R[row], R[j]);
-        if (d > max_ratio * R_min * (1.0 - 1e-12)) max_ratio = std::max(max_ratio, d / R_min);
-      } else {
-        const Vec3 delta = x[row] - x[j];
-        const double r = std::sqrt(delta.squaredNorm());
-        const double inv_r = 1.0 / r;
-        const SphereSphere g{delta * inv_r, r, R[row], R[j], inv_r};
-        const Kinematics kin{v[row] - v[j], w[row], w[j]};
-        load_pair_part(p, pc[k]);
-        const ContactResult c = Model::evaluate(g, kin, p, hist[k], dt, spring[k]);
-        hist[k] = c.xi;
-        spring[k] = c.E_t;
-        F = c.F_i;
-        T_i = c.T_i;
-        T_j = c.T_j;
-        E_diss += c.P_diss * dt;
-        W_coh += c.P_coh * dt;
-      }
-      f_i += F;
-      f[j] -= F;
-      t_i += T_i;
-      t[j] += T_j;
-    }
-    queued = 0;
-    lanes = 0;
-  };
-  for (std::size_t i = i_begin; i < i_end; ++i) {
-    const Vec3 x_i = x[i], v_i = v[i], w_i = w[i];
-    const double R_i = R[i];
-    for (std::uint32_t k = start[i]; k < start[i + 1]; ++k) {
-      const std::uint32_t j = jj[k];
-      const Vec3 delta = x_i - x[j];
-      const double r2 = delta.squaredNorm();
-      const double reach = R_i + R[j] + list_reach;
-      if (r2 >= reach * reach) {
-        // Apart: only a pair with history needs the ordered pass (most pairs have none).
-        if (has_history(spring[k], hist[k])) {
-          queue[queued++] = k | kApart;
-          if (queued == kQueue) apply();
-        }
-        continue;
-      }
-      queue[queued++] = k;
-      const int l = lanes++;
-      in.dx[l] = delta.x();
-      in.dy[l] = delta.y();
-      in.dz[l] = delta.z();
-      in.R_i[l] = R_i;
-      in.R_j[l] = R[j];
-      in.vx[l] = v_i.x() - v[j].x();
-      in.vy[l] = v_i.y() - v[j].y();
-      in.vz[l] = v_i.z() - v[j].z();
-      in.wix[l] = w_i.x();
-      in.wiy[l] = w_i.y();
-      in.wiz[l] = w_i.z();
-      in.wjx[l] = w[j].x();
-      in.wjy[l] = w[j].y();
-      in.wjz[l] = w[j].z();
-      in.xix[l] = hist[k].x();
-      in.xiy[l] = hist[k].y();
-      in.xiz[l] = hist[k].z();
-      in.E_t[l] = spring[k];
-      const PairConst& c = pc[k];
-      in.R_star[l] = c.R_star;
-      in.m_star[l] = c.m_star;
-      in.k_hooke[l] = c.k_hooke;
-      in.g_hooke[l] = c.g_hooke;
-      in.c_gn[l] = c.c_gn;
-      in.c_gt[l] = c.c_gt;
-      if (lanes == kLanes || queued == kQueue) apply();
-    }
-  }
-  apply();
-  if (row < i_end) {
-    f[row] += f_i;
-    t[row] += t_i;
-  }
-  tally.E_diss += E_diss;
-  tally.W_coh += W_coh;
-  tally.touching += touching;
-  tally.max_overlap_ratio = max_ratio;
-}
-
-template <class Model, bool Record>
-COHPACK_FLATTEN void System::wall_forces(std::size_t k_begin, std::size_t k_end,
-                                         ThreadTally& tally) {
+COHPACK_FLATTEN void System::wall_forces_recording(std::size_t k_begin, std::size_t k_end,
+                                                   ThreadTally& tally) {
   State& s = state_;
   const double dt = params_.dt;
   const double reach = Model::vdw ? params_.vdw_params.cutoff : 0.0;
@@ -472,13 +247,252 @@ COHPACK_FLATTEN void System::wall_forces(std::size_t k_begin, std::size_t k_end,
       if (c.d > tally.max_overlap_ratio * s.R[i] * (1.0 - 1e-12))
         tally.max_overlap_ratio = std::max(tally.max_overlap_ratio, c.d / s.R[i]);
     }
-    if constexpr (Record) {
-      if (c.touching || c.F_coh != 0.0)
-        tally.contacts.push_back({i, -1 - w, s.x[i] - h * n, n, c.F_n, c.F_t, c.F_coh, c.d});
-    }
+    if (c.touching || c.F_coh != 0.0)
+      tally.contacts.push_back({i, -1 - w, s.x[i] - h * n, n, c.F_n, c.F_t, c.F_coh, c.d});
   }
 }
 
+void System::NearPairs::clear() {
+  k.clear();
+  i.clear();
+  j.clear();
+  reach2.clear();
+  live.clear();
+}
+
+void System::NearPairs::pad() {
+  while (k.size() % kLanes != 0) {
+    k.push_back(0);
+    i.push_back(0);
+    j.push_back(0);
+    reach2.push_back(-1.0);  // never within reach
+    live.push_back(0);
+  }
+}
+
+void System::NearWalls::clear() {
+  for (auto* a : {&i, &hist, &coord}) a->clear();
+  for (auto* a : {&nx, &ny, &nz, &sign, &position, &reach}) a->clear();
+  live.clear();
+}
+
+void System::NearWalls::pad() {
+  while (i.size() % kLanes != 0) {
+    for (auto* a : {&i, &hist, &coord}) a->push_back(0);
+    for (auto* a : {&nx, &ny, &nz, &sign, &position}) a->push_back(0.0);
+    reach.push_back(-HUGE_VAL);  // never within reach
+    live.push_back(0);
+  }
+}
+
+// Thread me's near lists, from the current positions: its pair range's list entries within
+// reach + near_skin, and its chunk's near-wall pairs within R + reach + near_skin. Any other entry
+// is out of reach now and stays so while no particle moves 0.45 near_skin (checked in step()):
+// its history is erased here, as a step would. The chunk's positions are kept for that check.
+void System::build_near(int me) {
+  const State& s = state_;
+  ThreadTally& tally = tally_[std::size_t(me)];
+  const double far = params_.near_skin;
+  const double list_reach = nlist_.reach();
+  NearPairs& np = tally.near;
+  np.clear();
+  const std::size_t pb = pair_split_[std::size_t(me)], pe = pair_split_[std::size_t(me) + 1];
+  for (std::size_t i = pb; i < pe; ++i)
+    for (std::uint32_t k = nlist_.start[i]; k < nlist_.start[i + 1]; ++k) {
+      const std::uint32_t j = nlist_.j[k];
+      const double r2 = (s.x[i] - s.x[j]).squaredNorm();
+      const double reach = s.R[i] + s.R[j] + list_reach;
+      const bool history = has_history(nlist_.spring_energy[k], nlist_.xi[k]);
+      if (r2 < (reach + far) * (reach + far)) {
+        np.k.push_back(k);
+        np.i.push_back(std::uint32_t(i));
+        np.j.push_back(j);
+        np.reach2.push_back(reach * reach);
+        np.live.push_back(history);
+      } else if (history) {
+        tally.E_diss += nlist_.spring_energy[k];
+        nlist_.xi[k].setZero();
+        nlist_.spring_energy[k] = 0;
+      }
+    }
+  np.pad();
+
+  const std::size_t b = chunk_begin(me), e = chunk_begin(me + 1);
+  const double wall_reach = (params_.vdw && params_.wall_vdw) ? params_.vdw_params.cutoff : 0.0;
+  NearWalls& nw = tally.near_walls;
+  nw.clear();
+  for (const NearWall& nwall : near_wall_) {
+    const std::uint32_t i = nwall.i;
+    if (i < b || i >= e) continue;
+    const Wall& wall = walls_[nwall.wall];
+    const std::uint32_t hk = 6 * i + std::uint32_t(nwall.wall);
+    const double h = wall.sign * (s.x[i][wall.axis] - wall.position);
+    const double reach = s.R[i] + wall_reach;
+    const bool history = has_history(wall_energy_[hk], wall_xi_[hk]);
+    if (h < reach + far) {
+      Vec3 n = Vec3::Zero();
+      n[wall.axis] = wall.sign;
+      nw.i.push_back(i);
+      nw.hist.push_back(hk);
+      nw.coord.push_back(3 * i + std::uint32_t(wall.axis));
+      nw.nx.push_back(n.x());
+      nw.ny.push_back(n.y());
+      nw.nz.push_back(n.z());
+      nw.sign.push_back(wall.sign);
+      nw.position.push_back(wall.position);
+      nw.reach.push_back(reach);
+      nw.live.push_back(history);
+    } else if (history) {
+      tally.E_diss += wall_energy_[hk];
+      wall_xi_[hk].setZero();
+      wall_energy_[hk] = 0;
+    }
+  }
+  nw.pad();
+  for (std::size_t i = b; i < e; ++i) x_at_near_[i] = s.x[i];
+}
+
+namespace {
+inline Pack load(const double* a) {
+  Pack v;
+  std::memcpy(&v, a, sizeof v);
+  return v;
+}
+// The per-pair part of PairParams for kLanes pairs: the PairConst records rec[idx[l]].
+template <class Const>
+PairParamsT<Pack> wide_params(const PairParams& base, const Const* rec, const std::uint32_t* idx) {
+  static_assert(sizeof(Const) == 6 * sizeof(double));
+  const double* c = &rec->R_star;
+  PairParamsT<Pack> p = run_wide<Pack>(base);
+  p.R_star = gather<6>(c + 0, idx);
+  p.m_star = gather<6>(c + 1, idx);
+  p.k_hooke = gather<6>(c + 2, idx);
+  p.g_hooke = gather<6>(c + 3, idx);
+  p.c_gn = gather<6>(c + 4, idx);
+  p.c_gt = gather<6>(c + 5, idx);
+  return p;
+}
+// Bit l set for each lane that is within reach or may hold a history to erase.
+inline unsigned lanes_to_apply(const PackMask& in, const std::uint8_t* live) {
+  unsigned m = 0;
+  for (int l = 0; l < kLanes; ++l) m |= unsigned((in[l] != 0) | (live[l] != 0)) << l;
+  return m;
+}
+}  // namespace
+
+// The pair loop of a step without recording, over the thread's near list: kLanes entries at a
+// time, every lane through the same composition as one contact (evaluate_any: bit-identical to
+// evaluate), the results applied in list order, so the sums are those of
+// pair_forces_recording, bit for bit. Entries out of reach change nothing but erase a history.
+template <class Model>
+COHPACK_FLATTEN void System::pair_forces_near(Vec3* f, Vec3* t, ThreadTally& tally) {
+  const State& s = state_;
+  const double dt = params_.dt;
+  NearPairs& np = tally.near;
+  Vec3* const hist = nlist_.xi.data();
+  double* const spring = nlist_.spring_energy.data();
+  const Vec3* const x = s.x.data();
+  const Vec3* const v = s.v.data();
+  const Vec3* const w = s.w.data();
+  const double* const R = s.R.data();
+  double E_diss = 0, W_coh = 0, max_ratio = tally.max_overlap_ratio;
+  std::size_t touching = 0;
+  for (std::size_t e0 = 0; e0 < np.k.size(); e0 += kLanes) {
+    const std::uint32_t* const ii = &np.i[e0];
+    const std::uint32_t* const jj = &np.j[e0];
+    const std::uint32_t* const kk = &np.k[e0];
+    const PackVec3 delta = gather3(x, ii) - gather3(x, jj);
+    const Pack r2 = dot(delta, delta);
+    const PackMask in = r2 < load(&np.reach2[e0]);
+    unsigned todo = lanes_to_apply(in, &np.live[e0]);
+    if (todo == 0) continue;
+    const Pack r = root(r2);
+    const Pack inv_r = 1.0 / r;
+    const Pack R_i = gather<1>(R, ii), R_j = gather<1>(R, jj);
+    const SphereSphereT<Pack> g{delta * inv_r, r, R_i, R_j, inv_r};
+    const KinematicsT<Pack> kin{gather3(v, ii) - gather3(v, jj), gather3(w, ii), gather3(w, jj)};
+    const TouchingResult<Pack> c =
+        Model::evaluate_any(g, kin, wide_params(base_, pair_const_.data(), kk), gather3(hist, kk),
+                            dt, gather<1>(spring, kk));
+    while (todo != 0) {
+      const int l = __builtin_ctz(todo);
+      todo &= todo - 1;
+      const std::uint32_t i = ii[l], j = jj[l], k = kk[l];
+      if (!in[l]) {  // apart: the history is erased
+        E_diss += spring[k];
+        hist[k].setZero();
+        spring[k] = 0;
+        np.live[e0 + std::size_t(l)] = 0;
+        continue;
+      }
+      const Vec3 F(c.F_i.x[l], c.F_i.y[l], c.F_i.z[l]);
+      hist[k] = Vec3(c.xi.x[l], c.xi.y[l], c.xi.z[l]);
+      spring[k] = c.E_t[l];
+      f[i] += F;
+      f[j] -= F;
+      t[i] += Vec3(c.T_i.x[l], c.T_i.y[l], c.T_i.z[l]);
+      t[j] += Vec3(c.T_j.x[l], c.T_j.y[l], c.T_j.z[l]);
+      E_diss += c.P_diss[l] * dt;
+      W_coh += c.P_coh[l] * dt;
+      const double d = c.d[l];
+      np.live[e0 + std::size_t(l)] = d > 0.0;
+      touching += d > 0.0;
+      const double R_min = std::min(R_i[l], R_j[l]);
+      if (d > max_ratio * R_min * (1.0 - 1e-12)) max_ratio = std::max(max_ratio, d / R_min);
+    }
+  }
+  tally.E_diss += E_diss;
+  tally.W_coh += W_coh;
+  tally.touching += touching;
+  tally.max_overlap_ratio = max_ratio;
+}
+
+// The wall contacts of the thread's chunk, kLanes at a time, as wall_forces_recording does them.
+template <class Model>
+COHPACK_FLATTEN void System::wall_forces_near(ThreadTally& tally) {
+  State& s = state_;
+  const double dt = params_.dt;
+  NearWalls& nw = tally.near_walls;
+  const PackVec3 zero3 = Lanes<Pack>::zero3();
+  for (std::size_t e0 = 0; e0 < nw.i.size(); e0 += kLanes) {
+    const std::uint32_t* const ii = &nw.i[e0];
+    const std::uint32_t* const hh = &nw.hist[e0];
+    const Pack h = load(&nw.sign[e0]) *
+                   (gather<1>(s.x.data()->data(), &nw.coord[e0]) - load(&nw.position[e0]));
+    const PackMask in = h < load(&nw.reach[e0]);
+    unsigned todo = lanes_to_apply(in, &nw.live[e0]);
+    if (todo == 0) continue;
+    const Pack R_i = gather<1>(s.R.data(), ii);
+    const SpherePlaneT<Pack> g{{load(&nw.nx[e0]), load(&nw.ny[e0]), load(&nw.nz[e0])}, h, R_i};
+    const KinematicsT<Pack> kin{gather3(s.v.data(), ii), gather3(s.w.data(), ii), zero3};
+    const TouchingResult<Pack> c =
+        Model::evaluate_any(g, kin, wide_params(base_, wall_const_.data(), ii),
+                            gather3(wall_xi_.data(), hh), dt, gather<1>(wall_energy_.data(), hh));
+    while (todo != 0) {
+      const int l = __builtin_ctz(todo);
+      todo &= todo - 1;
+      const std::uint32_t i = ii[l], hk = hh[l];
+      if (!in[l]) {
+        tally.E_diss += wall_energy_[hk];
+        wall_xi_[hk].setZero();
+        wall_energy_[hk] = 0;
+        nw.live[e0 + std::size_t(l)] = 0;
+        continue;
+      }
+      wall_xi_[hk] = Vec3(c.xi.x[l], c.xi.y[l], c.xi.z[l]);
+      wall_energy_[hk] = c.E_t[l];
+      s.f[i] += Vec3(c.F_i.x[l], c.F_i.y[l], c.F_i.z[l]);
+      s.t[i] += Vec3(c.T_i.x[l], c.T_i.y[l], c.T_i.z[l]);
+      tally.E_diss += c.P_diss[l] * dt;
+      tally.W_coh += c.P_coh[l] * dt;
+      const double d = c.d[l];
+      nw.live[e0 + std::size_t(l)] = d > 0.0;
+      tally.touching += d > 0.0;
+      if (d > tally.max_overlap_ratio * R_i[l] * (1.0 - 1e-12))
+        tally.max_overlap_ratio = std::max(tally.max_overlap_ratio, d / R_i[l]);
+    }
+  }
+}
 namespace {
 // Bits of v spread to every third position (v < 2^21).
 std::uint64_t spread3(std::uint64_t v) {
@@ -588,6 +602,11 @@ void System::prepare_for_list() {
     find_near_walls();
     cache_pair_constants();
     split_build_ = nlist_.builds();
+    near_stale_ = true;
+  }
+  if (x_at_near_.size() != state_.size()) {
+    x_at_near_.assign(state_.size(), Vec3::Zero());
+    near_stale_ = true;
   }
 }
 
@@ -595,7 +614,7 @@ void System::prepare_for_list() {
 // its share of the pairs into its own buffer (thread 0: straight into the state), a barrier, then
 // for its chunk of particles the other threads' pair forces in thread order and the wall contacts.
 // After it, the forces of chunk(me) are complete (the others' chunks may not be yet).
-void System::force_phase(int me) {
+void System::force_phase(int me, bool rebuild_near) {
   State& s = state_;
   const std::size_t N = s.size();
   const int T = threads_;
@@ -618,13 +637,14 @@ void System::force_phase(int me) {
   const bool record = record_;
   const auto p0 = clock::now();
   const std::size_t pb = pair_split_[std::size_t(me)], pe = pair_split_[std::size_t(me) + 1];
+  if (!record && rebuild_near) build_near(me);
   std::visit(
       [&](auto model) {
         using M = decltype(model);
         if (record)
-          pair_forces<M, true>(pb, pe, f, t, tally);
+          pair_forces_recording<M>(pb, pe, f, t, tally);
         else
-          pair_forces<M, false>(pb, pe, f, t, tally);
+          pair_forces_near<M>(f, t, tally);
       },
       pair_model_);
   if (T > 1) {
@@ -640,18 +660,18 @@ void System::force_phase(int me) {
       s.t[i] += other.t[i];
     }
   }
-  const auto by_particle = [](const NearWall& a, std::size_t i) { return a.i < i; };
-  const std::size_t wb = std::size_t(
-      std::lower_bound(near_wall_.begin(), near_wall_.end(), b, by_particle) - near_wall_.begin());
-  const std::size_t we = std::size_t(
-      std::lower_bound(near_wall_.begin(), near_wall_.end(), e, by_particle) - near_wall_.begin());
   std::visit(
       [&](auto model) {
         using M = decltype(model);
-        if (record)
-          wall_forces<M, true>(wb, we, tally);
-        else
-          wall_forces<M, false>(wb, we, tally);
+        if (record) {
+          const auto by_particle = [](const NearWall& a, std::size_t i) { return a.i < i; };
+          const auto first = near_wall_.begin(), last = near_wall_.end();
+          const auto wb = std::size_t(std::lower_bound(first, last, b, by_particle) - first);
+          const auto we = std::size_t(std::lower_bound(first, last, e, by_particle) - first);
+          wall_forces_recording<M>(wb, we, tally);
+        } else {
+          wall_forces_near<M>(tally);
+        }
       },
       wall_model_);
   if (me == 0) timers_.reduce_walls += seconds(clock::now() - p1);
@@ -681,9 +701,11 @@ void System::compute_forces() {
 #else
     const int me = 0;
 #endif
-    force_phase(me);
+    force_phase(me, true);
   }
   gather_tallies();
+  // A recording evaluation changes histories the near lists' live flags do not follow.
+  near_stale_ = record_;
 }
 
 // One parallel region per step (a fork/join or a barrier costs tens of microseconds on a shared
@@ -711,20 +733,26 @@ void System::step() {
     // decision does not depend on the thread count).
     const std::vector<Vec3>& x0 = nlist_.positions_at_build();
     const bool have_x0 = x0.size() == s.size();
-    double travel2 = 0;
+    const Vec3* const x_near = x_at_near_.data();
+    double travel2 = 0, near_travel2 = 0;
     for (std::size_t i = b; i < e; ++i) {
       s.v[i] += (s.f[i] * s.inv_m[i] + g) * half;
       s.w[i] += s.t[i] * (s.inv_I[i] * half);
       s.x[i] += s.v[i] * dt;
       if (have_x0) travel2 = std::max(travel2, (s.x[i] - x0[i]).squaredNorm());
+      near_travel2 = std::max(near_travel2, (s.x[i] - x_near[i]).squaredNorm());
     }
     tally_[std::size_t(me)].travel2 = travel2;
+    tally_[std::size_t(me)].near_travel2 = near_travel2;
     if (T > 1) {
 #pragma omp barrier
     }
     const auto t1 = clock::now();
-    double travel_all = 0;
-    for (const ThreadTally& tally : tally_) travel_all = std::max(travel_all, tally.travel2);
+    double travel_all = 0, near_travel_all = 0;
+    for (const ThreadTally& tally : tally_) {
+      travel_all = std::max(travel_all, tally.travel2);
+      near_travel_all = std::max(near_travel_all, tally.near_travel2);
+    }
     if (!have_x0 || nlist_.travel_needs_rebuild(travel_all)) {  // the same answer in all threads
 #pragma omp single
       {
@@ -732,12 +760,14 @@ void System::step() {
         prepare_for_list();
       }
     }
+    const double near_limit = 0.45 * params_.near_skin;
+    const bool rebuild_near = near_stale_ || near_travel_all > near_limit * near_limit;
     const auto t2 = clock::now();
     if (me == 0) {
       t_drift = seconds(t1 - t0);
       t_list = seconds(t2 - t1);
     }
-    force_phase(me);
+    force_phase(me, rebuild_near);
     const auto t3 = clock::now();
     for (std::size_t i = b; i < e; ++i) {
       s.v[i] += (s.f[i] * s.inv_m[i] + g) * half;
@@ -746,6 +776,7 @@ void System::step() {
     if (me == 0) t_drift += seconds(clock::now() - t3);
   }
   gather_tallies();
+  near_stale_ = record_;
   timers_.integrate += t_drift;
   timers_.neighbours += t_list;
   ++steps_;
@@ -804,10 +835,17 @@ std::size_t System::memory_bytes() const {
   std::size_t b = bytes(s.id) + bytes(s.R) + bytes(s.m) + bytes(s.inv_m) + bytes(s.inv_I) +
                   bytes(s.x) + bytes(s.v) + bytes(s.w) + bytes(s.f) + bytes(s.t);
   b += nlist_.memory_bytes();
-  b += bytes(pair_const_) + bytes(wall_const_);
+  b += bytes(pair_const_) + bytes(wall_const_) + bytes(x_at_near_);
   b += bytes(wall_xi_) + bytes(wall_energy_) + bytes(near_wall_) + bytes(contacts_) +
        bytes(pair_split_);
-  for (const ThreadTally& t : tally_) b += bytes(t.f) + bytes(t.t) + bytes(t.contacts);
+  for (const ThreadTally& t : tally_) {
+    b += bytes(t.f) + bytes(t.t) + bytes(t.contacts);
+    b += bytes(t.near.k) + bytes(t.near.i) + bytes(t.near.j) + bytes(t.near.reach2) +
+         bytes(t.near.live);
+    const NearWalls& nw = t.near_walls;
+    b += bytes(nw.i) + bytes(nw.hist) + bytes(nw.coord) + bytes(nw.nx) + bytes(nw.ny) +
+         bytes(nw.nz) + bytes(nw.sign) + bytes(nw.position) + bytes(nw.reach) + bytes(nw.live);
+  }
   return b;
 }
 

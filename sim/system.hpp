@@ -26,6 +26,7 @@ struct SolverParams {
   bool wall_sjkr = false;  // SJKR with the walls
   bool wall_vdw = false;   // sphere-plane vdW with the walls
   double skin = 0;         // Verlet skin [m]; 0 = 0.5 x mean radius
+  double near_skin = 0;    // skin of the per-step near lists [m]; 0 = 0.02 x mean radius
   int threads = 1;         // OpenMP threads (results bit-identical for a given count)
 };
 
@@ -133,6 +134,25 @@ class System {
   const std::vector<Vec3>& wall_history() const { return wall_xi_; }
 
  private:
+  // A thread's list entries that can come within reach before the next near build (those within
+  // reach + near_skin at it), in list order, padded to whole batches of kLanes. The neighbour
+  // list keeps the histories; `live` marks the entries that may hold one.
+  struct NearPairs {
+    std::vector<std::uint32_t> k, i, j;  // list entry, particles
+    std::vector<double> reach2;          // (R_i + R_j + reach)^2 [m^2]; padding: -1
+    std::vector<std::uint8_t> live;
+    void clear();
+    void pad();
+  };
+  // A thread's (particle, wall) pairs within R + reach + near_skin at the near build, likewise.
+  struct NearWalls {
+    std::vector<std::uint32_t> i, hist, coord;  // particle, 6 i + wall, 3 i + axis
+    std::vector<double> nx, ny, nz, sign, position;
+    std::vector<double> reach;  // R_i + reach [m]; padding: -inf
+    std::vector<std::uint8_t> live;
+    void clear();
+    void pad();
+  };
   // Per-thread accumulators, reduced in a fixed order so results do not depend on timing.
   struct ThreadTally {
     std::vector<Vec3> f, t;  // pair forces and torques of this thread's share
@@ -140,7 +160,10 @@ class System {
     std::size_t touching = 0;
     double max_overlap_ratio = 0;
     double E_diss = 0, W_coh = 0;
-    double travel2 = 0;  // largest squared travel of this thread's chunk since the list build
+    double travel2 = 0;       // largest squared travel of this thread's chunk since the list build
+    double near_travel2 = 0;  // the same since the near build
+    NearPairs near;
+    NearWalls near_walls;
   };
   // The per-pair part of PairParams, computed when the list is rebuilt (radii never change).
   struct PairConst {
@@ -168,13 +191,18 @@ class System {
     std::uint32_t i;
     int wall;
   };
-  template <class Model, bool Record>
-  void pair_forces(std::size_t i_begin, std::size_t i_end, Vec3* f, Vec3* t, ThreadTally& tally);
+  // Recording steps: one contact at a time over the whole list, with a ContactRecord each.
   template <class Model>
-  void pair_forces_batched(std::size_t i_begin, std::size_t i_end, Vec3* f, Vec3* t,
-                           ThreadTally& tally);
-  template <class Model, bool Record>
-  void wall_forces(std::size_t k_begin, std::size_t k_end, ThreadTally& tally);
+  void pair_forces_recording(std::size_t i_begin, std::size_t i_end, Vec3* f, Vec3* t,
+                             ThreadTally& tally);
+  template <class Model>
+  void wall_forces_recording(std::size_t k_begin, std::size_t k_end, ThreadTally& tally);
+  // Other steps: the near lists, kLanes contacts at a time (the same values and sums).
+  void build_near(int me);
+  template <class Model>
+  void pair_forces_near(Vec3* f, Vec3* t, ThreadTally& tally);
+  template <class Model>
+  void wall_forces_near(ThreadTally& tally);
   void find_near_walls();
   template <class Model>
   void add_elastic_energy(Energies& e) const;
@@ -184,7 +212,7 @@ class System {
   void prepare_for_list();
   void rebuild_list();
   void sort_particles();
-  void force_phase(int me);
+  void force_phase(int me, bool rebuild_near);
   void gather_tallies();
   // Thread k integrates, reduces and handles the walls of particles [chunk_begin(k),
   // chunk_begin(k + 1)).
@@ -203,6 +231,8 @@ class System {
   std::vector<NearWall> near_wall_;
   std::vector<PairConst> pair_const_;  // aligned with the neighbour-list entries
   std::vector<PairConst> wall_const_;  // per particle; recomputed with the list-derived data
+  std::vector<Vec3> x_at_near_;        // positions at the near build [m]
+  bool near_stale_ = true;             // the near lists must be rebuilt before they are used
   std::vector<ContactRecord> contacts_;
   bool record_ = false;
   std::size_t touching_ = 0;
