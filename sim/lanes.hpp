@@ -10,10 +10,6 @@
 #include <cstdint>
 #include <cstring>
 
-#if defined(__AVX512F__)
-#include <immintrin.h>
-#endif
-
 #include "sim/types.hpp"
 
 namespace cohpack {
@@ -92,24 +88,13 @@ inline PackVec3 choose(const PackMask& c, const PackVec3& a, const PackVec3& b) 
   return {c ? a.x : b.x, c ? a.y : b.y, c ? a.z : b.z};
 }
 
-// Lane l gets base[stride * idx[l]] (idx: kLanes indices; stride * idx < 2^31). One gather
-// instruction where the build has AVX-512, kLanes loads otherwise: the same values either way.
+// Lane l gets base[Stride * idx[l]] (idx: kLanes indices). Plain loads: on this Zen 4 they beat
+// the AVX-512 gather instruction by 9% in the solver (bench_step, same run).
 template <int Stride>
 inline Pack gather(const double* base, const std::uint32_t* idx) {
-#if defined(__AVX512F__)
-  __m256i i;
-  std::memcpy(&i, idx, sizeof i);
-  if constexpr (Stride != 1) i = _mm256_mullo_epi32(i, _mm256_set1_epi32(Stride));
-  // (The masked form: GCC 12 warns about the unmasked one's undefined source operand.)
-  const __m512d g = _mm512_mask_i32gather_pd(_mm512_setzero_pd(), 0xff, i, base, 8);
-  Pack r;
-  std::memcpy(&r, &g, sizeof r);
-  return r;
-#else
   Pack r;
   for (int l = 0; l < kLanes; ++l) r[l] = base[std::size_t(Stride) * idx[l]];
   return r;
-#endif
 }
 // Lane l gets a[idx[l]] of an array of Vec3.
 inline PackVec3 gather3(const Vec3* a, const std::uint32_t* idx) {
