@@ -109,12 +109,14 @@ int main(int argc, char** argv) {
             "particle_steps_per_cpu_s=%.4g "
             "neighbours_per_particle=%.2f contacts_per_particle=%.2f share_integrate=%.1f%% "
             "share_neighbours=%.1f%% share_pairs=%.1f%% share_reduce_walls=%.1f%% "
-            "memory_per_particle=%.0fB\n",
+            "memory_per_particle=%.0fB near_pairs_per_particle=%.2f near_walls_per_particle=%.2f "
+            "near_builds=%lld\n",
             fam.name, threads, steps, double(steps) * N / wall, double(steps) * N / cpu,
             2.0 * double(sys.neighbours().pair_count()) / N, 2.0 * double(sys.touching_count()) / N,
             share(t.integrate, before.integrate), share(t.neighbours, before.neighbours),
             share(t.pairs, before.pairs), share(t.reduce_walls, before.reduce_walls),
-            double(sys.memory_bytes()) / N);
+            double(sys.memory_bytes()) / N, double(sys.near_stats().pairs) / N,
+            double(sys.near_stats().walls) / N, static_cast<long long>(sys.near_stats().builds));
         std::fflush(stdout);
       } catch (const std::exception& e) {
         std::fprintf(stderr, "bench_step: %s\n", e.what());

@@ -261,6 +261,7 @@ void System::NearPairs::clear() {
 }
 
 void System::NearPairs::pad() {
+  used = k.size();
   while (k.size() % kLanes != 0) {
     k.push_back(0);
     i.push_back(0);
@@ -277,6 +278,7 @@ void System::NearWalls::clear() {
 }
 
 void System::NearWalls::pad() {
+  used = i.size();
   while (i.size() % kLanes != 0) {
     for (auto* a : {&i, &hist, &coord}) a->push_back(0);
     for (auto* a : {&nx, &ny, &nz, &sign, &position}) a->push_back(0.0);
@@ -598,19 +600,35 @@ void System::find_near_walls() {
     }
 }
 
-// Split particles into one contiguous range per thread with about equal numbers of list entries,
-// so the work is balanced and the partition depends only on the list.
+// Split particles into one contiguous range per thread with about equal pair work: a step's
+// cost is mostly the contacts, so an entry that touched (within reach + near_skin) at the list
+// build weighs kTouchWeight, any other entry 1, a particle 1. The weights are those of the
+// positions at the build, so the partition depends only on the list (a restored System makes
+// the same one). Equal entry counts left one thread 25% more contacts on the dense bed.
 void System::split_pairs() {
-  const std::size_t N = state_.size();
+  constexpr double kTouchWeight = 4;
+  const State& s = state_;
+  const std::size_t N = s.size();
   const std::size_t T = std::size_t(threads_);
   pair_split_.assign(T + 1, N);
   pair_split_[0] = 0;
-  const double total = double(nlist_.pair_count()) + double(N);
-  std::size_t k = 1;
-  for (std::size_t i = 0; i < N && k < T; ++i) {
-    const double done = double(nlist_.start[i + 1]) + double(i + 1);
-    if (done >= total * double(k) / double(T)) pair_split_[k++] = i + 1;
+  if (T == 1) return;
+  const std::vector<Vec3>& x = nlist_.positions_at_build();
+  const double near = nlist_.reach() + params_.near_skin;
+  std::vector<double> done(N);  // weight of rows 0..i
+  double total = 0;
+  for (std::size_t i = 0; i < N; ++i) {
+    total += 1;
+    for (std::uint32_t k = nlist_.start[i]; k < nlist_.start[i + 1]; ++k) {
+      const std::uint32_t j = nlist_.j[k];
+      const double reach = s.R[i] + s.R[j] + near;
+      total += (x[i] - x[j]).squaredNorm() < reach * reach ? kTouchWeight : 1.0;
+    }
+    done[i] = total;
   }
+  std::size_t k = 1;
+  for (std::size_t i = 0; i < N && k < T; ++i)
+    if (done[i] >= total * double(k) / double(T)) pair_split_[k++] = i + 1;
 }
 
 // The list-derived data (thread split, near-wall list, pair constants) for the current list.
@@ -633,7 +651,7 @@ void System::prepare_for_list() {
 // its share of the pairs into its own buffer (thread 0: straight into the state), a barrier, then
 // for its chunk of particles the other threads' pair forces in thread order and the wall contacts.
 // After it, the forces of chunk(me) are complete (the others' chunks may not be yet).
-void System::force_phase(int me, bool rebuild_near) {
+void System::force_phase(int me, bool rebuild_near, bool cleared) {
   State& s = state_;
   const std::size_t N = s.size();
   const int T = threads_;
@@ -641,11 +659,15 @@ void System::force_phase(int me, bool rebuild_near) {
   Vec3* f = s.f.data();
   Vec3* t = s.t.data();
   if (me > 0) {
-    tally.f.assign(N, Vec3::Zero());
-    tally.t.assign(N, Vec3::Zero());
+    // A half list: this thread's pairs (i from its split on, j > i) touch no particle before it.
+    const std::size_t first = pair_split_[std::size_t(me)];
+    tally.f.resize(N);
+    tally.t.resize(N);
+    std::fill(tally.f.begin() + std::ptrdiff_t(first), tally.f.end(), Vec3::Zero());
+    std::fill(tally.t.begin() + std::ptrdiff_t(first), tally.t.end(), Vec3::Zero());
     f = tally.f.data();
     t = tally.t.data();
-  } else {
+  } else if (!cleared) {
     std::fill(s.f.begin(), s.f.end(), Vec3::Zero());
     std::fill(s.t.begin(), s.t.end(), Vec3::Zero());
   }
@@ -674,7 +696,7 @@ void System::force_phase(int me, bool rebuild_near) {
   const std::size_t b = chunk_begin(me), e = chunk_begin(me + 1);
   for (int k = 1; k < T; ++k) {
     const ThreadTally& other = tally_[std::size_t(k)];
-    for (std::size_t i = b; i < e; ++i) {
+    for (std::size_t i = std::max(b, pair_split_[std::size_t(k)]); i < e; ++i) {
       s.f[i] += other.f[i];
       s.t[i] += other.t[i];
     }
@@ -720,9 +742,10 @@ void System::compute_forces() {
 #else
     const int me = 0;
 #endif
-    force_phase(me, true);
+    force_phase(me, true, false);
   }
   gather_tallies();
+  if (!record_) ++near_builds_;
   // A recording evaluation changes histories the near lists' live flags do not follow.
   near_stale_ = record_;
 }
@@ -740,6 +763,7 @@ void System::step() {
   prepare_for_list();
   const auto t0 = clock::now();
   double t_drift = 0, t_list = 0;
+  bool rebuilt_near = false;
 #pragma omp parallel num_threads(T) if (T > 1)
   {
 #ifdef _OPENMP
@@ -754,9 +778,13 @@ void System::step() {
     const bool have_x0 = x0.size() == s.size();
     const Vec3* const x_near = x_at_near_.data();
     double travel2 = 0, near_travel2 = 0;
+    // The forces are cleared here, each thread its own chunk: when thread 0 cleared them all,
+    // the other chunks' cache lines crossed between the cores twice a step.
     for (std::size_t i = b; i < e; ++i) {
       s.v[i] += (s.f[i] * s.inv_m[i] + g) * half;
       s.w[i] += s.t[i] * (s.inv_I[i] * half);
+      s.f[i].setZero();
+      s.t[i].setZero();
       s.x[i] += s.v[i] * dt;
       if (have_x0) travel2 = std::max(travel2, (s.x[i] - x0[i]).squaredNorm());
       near_travel2 = std::max(near_travel2, (s.x[i] - x_near[i]).squaredNorm());
@@ -781,12 +809,13 @@ void System::step() {
     }
     const double near_limit = 0.45 * params_.near_skin;
     const bool rebuild_near = near_stale_ || near_travel_all > near_limit * near_limit;
+    if (me == 0) rebuilt_near = rebuild_near && !record_;
     const auto t2 = clock::now();
     if (me == 0) {
       t_drift = seconds(t1 - t0);
       t_list = seconds(t2 - t1);
     }
-    force_phase(me, rebuild_near);
+    force_phase(me, rebuild_near, true);
     const auto t3 = clock::now();
     for (std::size_t i = b; i < e; ++i) {
       s.v[i] += (s.f[i] * s.inv_m[i] + g) * half;
@@ -795,6 +824,7 @@ void System::step() {
     if (me == 0) t_drift += seconds(clock::now() - t3);
   }
   gather_tallies();
+  if (rebuilt_near) ++near_builds_;
   near_stale_ = record_;
   timers_.integrate += t_drift;
   timers_.neighbours += t_list;
@@ -848,6 +878,16 @@ std::size_t bytes(const std::vector<T>& v) {
   return v.capacity() * sizeof(T);
 }
 }  // namespace
+
+NearStats System::near_stats() const {
+  NearStats n;
+  for (const ThreadTally& t : tally_) {
+    n.pairs += t.near.used;
+    n.walls += t.near_walls.used;
+  }
+  n.builds = near_builds_;
+  return n;
+}
 
 std::size_t System::memory_bytes() const {
   const State& s = state_;

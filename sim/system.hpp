@@ -72,6 +72,12 @@ struct StepTimers {
   double total() const { return integrate + neighbours + pairs + reduce_walls; }
 };
 
+// The near lists of the last build (bench_step reports them).
+struct NearStats {
+  std::size_t pairs = 0, walls = 0;  // entries, without the padding
+  std::int64_t builds = 0;           // near builds since construction
+};
+
 // Everything the next step depends on, beyond the parameters: what a checkpoint stores.
 struct SystemSnapshot {
   State state;  // with the forces and torques of the last evaluation
@@ -125,6 +131,7 @@ class System {
   double kinetic_energy() const;  // translational + rotational [J]
   Energies energies() const;
   const StepTimers& timers() const { return timers_; }
+  NearStats near_stats() const;
   // Bytes held by the solver's own data: state, neighbour list, contact history, thread buffers.
   std::size_t memory_bytes() const;
   int threads() const { return threads_; }
@@ -141,6 +148,7 @@ class System {
     std::vector<std::uint32_t> k, i, j;  // list entry, particles
     std::vector<double> reach2;          // (R_i + R_j + reach)^2 [m^2]; padding: -1
     std::vector<std::uint8_t> live;
+    std::size_t used = 0;  // entries before the padding
     void clear();
     void pad();
   };
@@ -150,6 +158,7 @@ class System {
     std::vector<double> nx, ny, nz, sign, position;
     std::vector<double> reach;  // R_i + reach [m]; padding: -inf
     std::vector<std::uint8_t> live;
+    std::size_t used = 0;
     void clear();
     void pad();
   };
@@ -212,7 +221,8 @@ class System {
   void prepare_for_list();
   void rebuild_list();
   void sort_particles();
-  void force_phase(int me, bool rebuild_near);
+  // cleared: the step has already zeroed the forces and torques.
+  void force_phase(int me, bool rebuild_near, bool cleared);
   void gather_tallies();
   // Thread k integrates, reduces and handles the walls of particles [chunk_begin(k),
   // chunk_begin(k + 1)).
@@ -233,6 +243,7 @@ class System {
   std::vector<PairConst> wall_const_;  // per particle; recomputed with the list-derived data
   std::vector<Vec3> x_at_near_;        // positions at the near build [m]
   bool near_stale_ = true;             // the near lists must be rebuilt before they are used
+  std::int64_t near_builds_ = 0;
   std::vector<ContactRecord> contacts_;
   bool record_ = false;
   std::size_t touching_ = 0;
