@@ -158,7 +158,9 @@ struct ContactModel {
     out.F_n = choose(on, c.F_n, zero);
     out.F_coh = choose(on, c.F_coh, F_coh);
     out.P_diss = choose(on, c.P_diss, E_t_in * (1.0 / dt));
-    out.P_coh = choose(on, c.P_coh, (-F_coh) * dot(k.v_rel, g.n));
+    S P_coh_apart{};  // (+0 without vdW, as evaluate() leaves it)
+    if constexpr (Vdw) P_coh_apart = (-F_coh) * dot(k.v_rel, g.n);
+    out.P_coh = choose(on, c.P_coh, P_coh_apart);
     return out;
   }
 

@@ -27,9 +27,9 @@ struct Job {
   RunState state = RunState::New;
 };
 
-// The jobs of the inputs (scene_files() of sim/scene.hpp): each scene loaded (SceneError when bad, before anything runs), its
-// output folder runs_root/<run.name> (runs_root empty: the scene's own output folder), and state.
-// Two scenes writing to the same folder are an InputError.
+// The jobs of the inputs (scene_files() of sim/scene.hpp): each scene loaded (SceneError when bad,
+// before anything runs), its output folder runs_root/<run.name> (runs_root empty: the scene's own
+// output folder), and state. Two scenes writing to the same folder are an InputError.
 std::vector<Job> plan(const std::vector<std::filesystem::path>& inputs,
                       const std::filesystem::path& runs_root);
 

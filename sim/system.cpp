@@ -289,8 +289,10 @@ void System::NearWalls::pad() {
 
 // Thread me's near lists, from the current positions: its pair range's list entries within
 // reach + near_skin, and its chunk's near-wall pairs within R + reach + near_skin. Any other entry
-// is out of reach now and stays so while no particle moves 0.45 near_skin (checked in step()):
-// its history is erased here, as a step would. The chunk's positions are kept for that check.
+// is out of reach now and stays so while no particle moves 0.45 near_skin (checked in step()).
+// Entries holding a history are kept too: their erasure, in list order, is the loops' job (so the
+// dissipation sums are the same whatever the near skin). The chunk's positions are kept for the
+// travel check.
 void System::build_near(int me) {
   const State& s = state_;
   ThreadTally& tally = tally_[std::size_t(me)];
@@ -305,16 +307,12 @@ void System::build_near(int me) {
       const double r2 = (s.x[i] - s.x[j]).squaredNorm();
       const double reach = s.R[i] + s.R[j] + list_reach;
       const bool history = has_history(nlist_.spring_energy[k], nlist_.xi[k]);
-      if (r2 < (reach + far) * (reach + far)) {
+      if (history || r2 < (reach + far) * (reach + far)) {
         np.k.push_back(k);
         np.i.push_back(std::uint32_t(i));
         np.j.push_back(j);
         np.reach2.push_back(reach * reach);
         np.live.push_back(history);
-      } else if (history) {
-        tally.E_diss += nlist_.spring_energy[k];
-        nlist_.xi[k].setZero();
-        nlist_.spring_energy[k] = 0;
       }
     }
   np.pad();
@@ -331,7 +329,7 @@ void System::build_near(int me) {
     const double h = wall.sign * (s.x[i][wall.axis] - wall.position);
     const double reach = s.R[i] + wall_reach;
     const bool history = has_history(wall_energy_[hk], wall_xi_[hk]);
-    if (h < reach + far) {
+    if (history || h < reach + far) {
       Vec3 n = Vec3::Zero();
       n[wall.axis] = wall.sign;
       nw.i.push_back(i);
@@ -344,10 +342,6 @@ void System::build_near(int me) {
       nw.position.push_back(wall.position);
       nw.reach.push_back(reach);
       nw.live.push_back(history);
-    } else if (history) {
-      tally.E_diss += wall_energy_[hk];
-      wall_xi_[hk].setZero();
-      wall_energy_[hk] = 0;
     }
   }
   nw.pad();
@@ -601,10 +595,11 @@ void System::find_near_walls() {
 }
 
 // Split particles into one contiguous range per thread with about equal pair work: a step's
-// cost is mostly the contacts, so an entry that touched (within reach + near_skin) at the list
-// build weighs kTouchWeight, any other entry 1, a particle 1. The weights are those of the
-// positions at the build, so the partition depends only on the list (a restored System makes
-// the same one). Equal entry counts left one thread 25% more contacts on the dense bed.
+// cost is mostly the contacts, so an entry within reach at the list build weighs kTouchWeight,
+// any other entry 1, a particle 1 (not the near skin: the near lists must not change a result). The
+// weights are those of the positions at the build, so the partition depends only on the list (a
+// restored System makes the same one). Equal entry counts left one thread 25% more contacts on the
+// dense bed.
 void System::split_pairs() {
   constexpr double kTouchWeight = 4;
   const State& s = state_;
@@ -614,7 +609,7 @@ void System::split_pairs() {
   pair_split_[0] = 0;
   if (T == 1) return;
   const std::vector<Vec3>& x = nlist_.positions_at_build();
-  const double near = nlist_.reach() + params_.near_skin;
+  const double near = nlist_.reach();
   std::vector<double> done(N);  // weight of rows 0..i
   double total = 0;
   for (std::size_t i = 0; i < N; ++i) {

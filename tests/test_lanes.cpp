@@ -1,8 +1,10 @@
 // The pair loop evaluates kLanes touching contacts at once (Pack numbers, sim/lanes.hpp) with the
 // same law templates as one contact. Every lane must equal the one-contact result bit for bit,
 // for every model combination (touching lanes, with and without vdW), including sliding contacts
-// and contacts without relative spin (the CDT torque's 0/0 case). Pairs that do not touch take
-// the one-contact path in the pair loop; tests/test_system.cpp compares whole runs.
+// and contacts without relative spin (the CDT torque's 0/0 case). The pair and wall loops also
+// pass pairs that do not touch through the lanes (evaluate_any: vdW across a gap, history
+// erased): those lanes must equal evaluate(), for spheres and for walls. tests/test_system.cpp
+// compares whole runs.
 #include <catch2/catch.hpp>
 
 #include <cmath>
@@ -44,6 +46,25 @@ Draw draw(Rng& rng, int lane, const PairParams& base) {
   c.p.m_star = 7870 * 4.0 / 3.0 * 3.14159 * std::pow(c.p.R_star, 3) * rng.uniform(1, 2);
   set_pair_constants(c.p);
   return c;
+}
+
+// The 21 numbers of a result, lane l of a batch or one contact, for a bitwise comparison.
+struct Flat {
+  double v[21];
+};
+Flat flat(const TouchingResult<Pack>& a, int l) {
+  return {{a.F_i.x[l], a.F_i.y[l], a.F_i.z[l], a.T_i.x[l], a.T_i.y[l], a.T_i.z[l],  a.T_j.x[l],
+           a.T_j.y[l], a.T_j.z[l], a.xi.x[l],  a.xi.y[l],  a.xi.z[l],  a.F_t.x[l],  a.F_t.y[l],
+           a.F_t.z[l], a.E_t[l],   a.F_n[l],   a.F_coh[l], a.d[l],     a.P_diss[l], a.P_coh[l]}};
+}
+template <class R>
+Flat flat(const R& a) {
+  return {{a.F_i.x(), a.F_i.y(), a.F_i.z(), a.T_i.x(), a.T_i.y(), a.T_i.z(), a.T_j.x(),
+           a.T_j.y(), a.T_j.z(), a.xi.x(),  a.xi.y(),  a.xi.z(),  a.F_t.x(), a.F_t.y(),
+           a.F_t.z(), a.E_t,     a.F_n,     a.F_coh,   a.d,       a.P_diss,  a.P_coh}};
+}
+bool same_bits(const Flat& a, const Flat& b) {
+  return std::memcmp(a.v, b.v, sizeof a.v) == 0;
 }
 
 template <class Model>
@@ -95,6 +116,9 @@ void check_model(Rng& rng) {
     const TouchingResult<Pack> all =
         Model::touching(g, k, p, pack3([](const Draw& d) { return d.xi; }), dt,
                         pack([](const Draw& d) { return d.E_t; }));
+    const TouchingResult<Pack> any =
+        Model::evaluate_any(g, k, p, pack3([](const Draw& d) { return d.xi; }), dt,
+                            pack([](const Draw& d) { return d.E_t; }));
     for (int l = 0; l < kLanes; ++l) {
       const Draw& d = c[l];
       const SphereSphere g1{d.n, d.r, d.R_i, d.R_j, 1.0 / d.r};
@@ -102,17 +126,9 @@ void check_model(Rng& rng) {
           Model::touching(g1, Kinematics{d.v_rel, d.w_i, d.w_j}, d.p, d.xi, dt, d.E_t);
       const ContactResult full =
           Model::evaluate(g1, Kinematics{d.v_rel, d.w_i, d.w_j}, d.p, d.xi, dt, d.E_t);
-      const double lane_values[] = {
-          all.F_i.x[l], all.F_i.y[l],  all.F_i.z[l], all.T_i.x[l], all.T_i.y[l], all.T_i.z[l],
-          all.T_j.x[l], all.T_j.y[l],  all.T_j.z[l], all.xi.x[l],  all.xi.y[l],  all.xi.z[l],
-          all.F_t.x[l], all.F_t.y[l],  all.F_t.z[l], all.E_t[l],   all.F_n[l],   all.F_coh[l],
-          all.d[l],     all.P_diss[l], all.P_coh[l]};
-      const double one_values[] = {
-          one.F_i.x(), one.F_i.y(), one.F_i.z(), one.T_i.x(), one.T_i.y(), one.T_i.z(), one.T_j.x(),
-          one.T_j.y(), one.T_j.z(), one.xi.x(),  one.xi.y(),  one.xi.z(),  one.F_t.x(), one.F_t.y(),
-          one.F_t.z(), one.E_t,     one.F_n,     one.F_coh,   one.d,       one.P_diss,  one.P_coh};
       ++lanes;
-      if (std::memcmp(lane_values, one_values, sizeof one_values) != 0) ++different;
+      if (!same_bits(flat(all, l), flat(one))) ++different;
+      if (!same_bits(flat(any, l), flat(full))) ++different;
       if (full.F_i != one.F_i || full.xi != one.xi || full.P_diss != one.P_diss) ++different;
       if (std::isnan(one.P_diss) || !full.touching) ++different;
       const double cap = base.mu * std::abs(one.F_n);
@@ -122,6 +138,72 @@ void check_model(Rng& rng) {
   INFO("lanes " << lanes << ", at the Coulomb cap " << sliding);
   CHECK(different == 0);
   CHECK(sliding > lanes / 8);
+
+  // Lanes apart (gaps up to 2x the vdW cut-off, with a stale history), spheres and walls, mixed
+  // with touching lanes: evaluate_any must give evaluate()'s values.
+  long apart = 0, with_vdw = 0, apart_different = 0;
+  for (int batch = 0; batch < 40; ++batch) {
+    Draw c[kLanes];
+    SpherePlane w1[kLanes];
+    for (int l = 0; l < kLanes; ++l) {
+      c[l] = draw(rng, l, base);
+      const double overlap = c[l].R_i + c[l].R_j - c[l].r;
+      const double gap = std::pow(10.0, rng.uniform(-10.5, -5.7));
+      if (l % 2 == 1) c[l].r = c[l].R_i + c[l].R_j + gap;  // apart
+      Vec3 n = Vec3::Zero();
+      n[l % 3] = l % 4 < 2 ? 1.0 : -1.0;
+      w1[l] = SpherePlane{n, l % 2 == 1 ? c[l].R_i + gap : c[l].R_i - overlap, c[l].R_i};
+    }
+    const auto pack = [&](auto get) {
+      Pack v;
+      for (int l = 0; l < kLanes; ++l) v[l] = get(l);
+      return v;
+    };
+    const auto pack3 = [&](auto get) {
+      return PackVec3{pack([&](int l) { return get(l).x(); }),
+                      pack([&](int l) { return get(l).y(); }),
+                      pack([&](int l) { return get(l).z(); })};
+    };
+    const Pack r = pack([&](int l) { return c[l].r; });
+    const SphereSphereT<Pack> g{pack3([&](int l) { return c[l].n; }), r,
+                                pack([&](int l) { return c[l].R_i; }),
+                                pack([&](int l) { return c[l].R_j; }), 1.0 / r};
+    const SpherePlaneT<Pack> gw{pack3([&](int l) { return w1[l].n; }),
+                                pack([&](int l) { return w1[l].h; }),
+                                pack([&](int l) { return w1[l].R_i; })};
+    const KinematicsT<Pack> k{pack3([&](int l) { return c[l].v_rel; }),
+                              pack3([&](int l) { return c[l].w_i; }),
+                              pack3([&](int l) { return c[l].w_j; })};
+    const KinematicsT<Pack> kw{k.v_rel, k.w_i, Lanes<Pack>::zero3()};
+    PairParamsT<Pack> p = run_wide<Pack>(base);
+    p.R_star = pack([&](int l) { return c[l].p.R_star; });
+    p.m_star = pack([&](int l) { return c[l].p.m_star; });
+    p.k_hooke = pack([&](int l) { return c[l].p.k_hooke; });
+    p.g_hooke = pack([&](int l) { return c[l].p.g_hooke; });
+    p.c_gn = pack([&](int l) { return c[l].p.c_gn; });
+    p.c_gt = pack([&](int l) { return c[l].p.c_gt; });
+    const PackVec3 xi = pack3([&](int l) { return c[l].xi; });
+    const Pack E_t = pack([&](int l) { return c[l].E_t; });
+    const TouchingResult<Pack> spheres = Model::evaluate_any(g, k, p, xi, dt, E_t);
+    const TouchingResult<Pack> walls = Model::evaluate_any(gw, kw, p, xi, dt, E_t);
+    for (int l = 0; l < kLanes; ++l) {
+      const Draw& d = c[l];
+      const SphereSphere g1{d.n, d.r, d.R_i, d.R_j, 1.0 / d.r};
+      const ContactResult one =
+          Model::evaluate(g1, Kinematics{d.v_rel, d.w_i, d.w_j}, d.p, d.xi, dt, d.E_t);
+      const ContactResult wall =
+          Model::evaluate(w1[l], Kinematics{d.v_rel, d.w_i, Vec3::Zero()}, d.p, d.xi, dt, d.E_t);
+      if (!same_bits(flat(spheres, l), flat(one))) ++apart_different;
+      if (!same_bits(flat(walls, l), flat(wall))) ++apart_different;
+      if (!one.touching) ++apart;
+      if (!one.touching && one.F_coh > 0) ++with_vdw;
+      if (one.touching != (l % 2 == 0) || wall.touching != (l % 2 == 0)) ++apart_different;
+    }
+  }
+  INFO("apart lanes " << apart << ", with vdW across the gap " << with_vdw);
+  CHECK(apart_different == 0);
+  CHECK(apart == 40 * kLanes / 2);
+  if (Model::vdw) CHECK(with_vdw > apart / 4);
 }
 
 template <int... I>

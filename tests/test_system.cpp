@@ -529,6 +529,57 @@ TEST_CASE("restored snapshots and recorded steps continue bit-identically (1 and
   }
 }
 
+// Each step walks per-thread near lists (list entries within reach + near_skin, rebuilt after a
+// particle travels 0.45 near_skin) instead of the whole list. They only decide which entries are
+// looked at, so any near skin must give the same run, bit for bit: rebuilt every step (a tiny
+// skin), the default, and the Verlet skin itself (rarely rebuilt). A near list that missed a pair
+// coming into reach, or kept a stale history, would change the trajectories.
+TEST_CASE("near lists: any near skin gives the same run, bit for bit (1 and 2 threads)",
+          "[system]") {
+  SolverParams p = sticky_gas_params();
+  p.wall_vdw = true;
+  const State init = random_gas(particles(400, Distribution::Uniform, 40e-6, 10e-6), p.box, 0.5, 9);
+  for (const int threads : {1, 2}) {
+    CAPTURE(threads);
+    p.threads = threads;
+    struct Result {
+      State state;
+      double E_diss = 0;
+      std::int64_t near_builds = 0;
+      long touching = 0;
+    };
+    const auto run = [&](double near_skin) {
+      SolverParams q = p;
+      q.near_skin = near_skin;
+      System sys(q, init);
+      Result r;
+      for (int k = 0; k < 4000; ++k) {
+        sys.step();
+        r.touching += long(sys.touching_count());
+      }
+      r.state = sys.state();
+      r.E_diss = sys.energies().dissipated;
+      r.near_builds = sys.near_stats().builds;
+      return r;
+    };
+    const Result tiny = run(1e-15), standard = run(0), wide = run(1e-3);
+    INFO("near builds: tiny skin " << tiny.near_builds << ", default " << standard.near_builds
+                                   << ", Verlet skin " << wide.near_builds << "; touching "
+                                   << standard.touching);
+    CHECK(tiny.near_builds >= 4000);
+    CHECK(standard.near_builds >= 10);
+    CHECK(standard.near_builds < tiny.near_builds / 4);
+    CHECK(wide.near_builds < standard.near_builds);
+    CHECK(standard.touching > 4000);
+    for (const Result* r : {&tiny, &wide}) {
+      CHECK(r->state.x == standard.state.x);
+      CHECK(r->state.v == standard.state.v);
+      CHECK(r->state.w == standard.state.w);
+      CHECK(r->E_diss == standard.E_diss);
+    }
+  }
+}
+
 TEST_CASE("insertion: radii distributions", "[system]") {
   Rng rng(17);
   const double R = 75e-6;
