@@ -142,8 +142,9 @@ class System {
 
  private:
   // A thread's list entries that can come within reach before the next near build (those within
-  // reach + near_skin at it), in list order, padded to whole batches of kLanes. The neighbour
-  // list keeps the histories; `live` marks the entries that may hold one.
+  // reach + near_skin at it) and those holding a history (the loop erases it in order), in list
+  // order, padded to whole batches of kLanes. The neighbour list keeps the histories; `live`
+  // marks the entries that may hold one.
   struct NearPairs {
     std::vector<std::uint32_t> k, i, j;  // list entry, particles
     std::vector<double> reach2;          // (R_i + R_j + reach)^2 [m^2]; padding: -1
@@ -152,7 +153,8 @@ class System {
     void clear();
     void pad();
   };
-  // A thread's (particle, wall) pairs within R + reach + near_skin at the near build, likewise.
+  // A thread's (particle, wall) pairs within R + reach + near_skin at the near build or holding
+  // a history, likewise.
   struct NearWalls {
     std::vector<std::uint32_t> i, hist, coord;  // particle, 6 i + wall, 3 i + axis
     std::vector<double> nx, ny, nz, sign, position;
