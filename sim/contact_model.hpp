@@ -49,7 +49,7 @@ struct KinematicsT {
 };
 using Kinematics = KinematicsT<double>;
 
-// What a touching contact (d > 0) gives.
+// What a contact gives: touching() assumes d > 0, evaluate_any takes any d.
 template <class S = double>
 struct TouchingResult {
   using V = typename Lanes<S>::V;
@@ -66,19 +66,9 @@ struct TouchingResult {
   S P_coh;   // power of the cohesive forces (SJKR + vdW) on the pair [W]
 };
 
-struct ContactResult {
-  Vec3 F_i = Vec3::Zero();  // total force on i; j gets -F_i [N]
-  Vec3 T_i = Vec3::Zero();  // torque on i [N m]
-  Vec3 T_j = Vec3::Zero();  // torque on j [N m]
-  Vec3 xi = Vec3::Zero();   // new tangential history (zero when not touching) [m]
-  double E_t = 0;           // energy stored in the tangential spring, 1/2 k_t |xi|^2 [J]
-  Vec3 F_t = Vec3::Zero();  // tangential force on i [N]
-  double F_n = 0;           // normal-law force (elastic + damping), repulsive > 0 [N]
-  double F_coh = 0;         // SJKR + vdW attraction magnitude [N]
-  double d = 0;             // overlap [m]
-  double P_diss = 0;        // power dissipated by damping, sliding and rolling [W]
-  double P_coh = 0;         // power of the cohesive forces (SJKR + vdW) on the pair [W]
-  bool touching = false;    // d > 0
+// One contact's result (touching or not), as the one-contact loops and the tests see it.
+struct ContactResult : TouchingResult<double> {
+  bool touching = false;  // d > 0
 };
 
 template <class Normal, bool Sjkr, bool Vdw, bool Rolling>
@@ -164,33 +154,14 @@ struct ContactModel {
     return out;
   }
 
-  // One contact, touching or not (apart: at most vdW across the gap, history erased).
+  // One contact, touching or not (apart: at most vdW across the gap, history erased): the
+  // composition the lanes use, for one pair.
   template <class Geometry>
   static ContactResult evaluate(const Geometry& g, const Kinematics& k, const PairParams& p,
                                 const Vec3& xi, double dt, double E_t_in = 0.0) {
     ContactResult out;
-    out.d = g.overlap();
-    if (out.d <= 0.0) {
-      if constexpr (Vdw) {
-        out.F_coh = g.vdw(p.vdw);
-        out.P_coh = -out.F_coh * k.v_rel.dot(g.n);
-      }
-      out.F_i = -out.F_coh * g.n;
-      out.P_diss = E_t_in * (1.0 / dt);  // the spring's energy is lost with its history
-      return out;
-    }
-    const TouchingResult<double> c = touching(g, k, p, xi, dt, E_t_in);
-    out.touching = true;
-    out.F_i = c.F_i;
-    out.T_i = c.T_i;
-    out.T_j = c.T_j;
-    out.xi = c.xi;
-    out.E_t = c.E_t;
-    out.F_t = c.F_t;
-    out.F_n = c.F_n;
-    out.F_coh = c.F_coh;
-    out.P_diss = c.P_diss;
-    out.P_coh = c.P_coh;
+    static_cast<TouchingResult<double>&>(out) = evaluate_any(g, k, p, xi, dt, E_t_in);
+    out.touching = out.d > 0.0;
     return out;
   }
 };
