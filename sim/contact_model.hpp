@@ -124,8 +124,8 @@ struct ContactModel {
     return out;
   }
 
-  // Any contact within reach, for kLanes pairs at once (or one): the values evaluate() gives,
-  // by selects. Apart lanes: at most vdW across the gap, history erased.
+  // Any contact within reach, for kLanes pairs at once (or one), by selects: touching() where
+  // d > 0; apart, at most vdW across the gap, the history erased and its spring energy lost.
   template <class Geometry, class S = typename Geometry::number>
   static TouchingResult<S> evaluate_any(const Geometry& g, const KinematicsT<S>& k,
                                         const PairParamsT<S>& p, const typename Lanes<S>::V& xi,

@@ -127,7 +127,8 @@ PairParams System::wall_params(std::size_t i) const {
 }
 
 void System::cache_pair_constants() {
-  // The batched loops gather with 32-bit signed offsets (6 doubles per pair constant record).
+  // Particles, list entries and wall histories (6 i + wall) are indexed with 32 bits, and a
+  // queued near entry carries an erase flag in its top bit: kept well inside both.
   if (nlist_.pair_count() >= (std::size_t(1) << 31) / 8 || state_.size() >= (std::size_t(1) << 27))
     throw std::length_error("the neighbour list has 2^28 or more pairs, or 2^27 or more particles");
   pair_const_.resize(nlist_.pair_count());
@@ -221,7 +222,7 @@ COHPACK_FLATTEN void System::wall_forces_recording(std::size_t k_begin, std::siz
     const Wall& wall = walls_[w];
     Vec3& xi = wall_xi_[6 * i + w];
     double& E_t = wall_energy_[6 * i + w];
-    const double h = wall.sign * (s.x[i][wall.axis] - wall.position);
+    const double h = wall.height(s.x[i]);
     if (h >= s.R[i] + reach) {
       if (has_history(E_t, xi)) {
         tally.E_diss += E_t;
@@ -230,8 +231,7 @@ COHPACK_FLATTEN void System::wall_forces_recording(std::size_t k_begin, std::siz
       }
       continue;
     }
-    Vec3 n = Vec3::Zero();
-    n[wall.axis] = wall.sign;
+    const Vec3 n = wall.normal();
     const SpherePlane g{n, h, s.R[i]};
     const Kinematics kin{s.v[i], s.w[i], Vec3::Zero()};
     load_pair_part(p, wall_const_[i]);
@@ -326,12 +326,11 @@ void System::build_near(int me) {
     if (i < b || i >= e) continue;
     const Wall& wall = walls_[nwall.wall];
     const std::uint32_t hk = 6 * i + std::uint32_t(nwall.wall);
-    const double h = wall.sign * (s.x[i][wall.axis] - wall.position);
+    const double h = wall.height(s.x[i]);
     const double reach = s.R[i] + wall_reach;
     const bool history = has_history(wall_energy_[hk], wall_xi_[hk]);
     if (history || h < reach + far) {
-      Vec3 n = Vec3::Zero();
-      n[wall.axis] = wall.sign;
+      const Vec3 n = wall.normal();
       nw.i.push_back(i);
       nw.hist.push_back(hk);
       nw.coord.push_back(3 * i + std::uint32_t(wall.axis));
@@ -379,9 +378,9 @@ inline unsigned lanes_to_apply(const PackMask& in, const std::uint8_t* live) {
 // The pair loop of a step without recording, over the thread's near list. Its entries are tested
 // kLanes at a time; those within reach (or holding a history to erase) are queued in list order
 // and evaluated kLanes at a time, every lane through the same composition as one contact
-// (evaluate_any: bit-identical to evaluate), the results applied in list order, so the sums are
-// those of pair_forces_recording, bit for bit. (Evaluating every near entry instead spent 40% of
-// the lanes on pairs a few nanometres apart.)
+// (evaluate_any, which evaluate() is for one pair), the results applied in list order, so the
+// sums are those of pair_forces_recording, bit for bit. (Evaluating every near entry instead spent
+// 40% of the lanes on pairs a few nanometres apart.)
 template <class Model>
 COHPACK_FLATTEN void System::pair_forces_near(Vec3* f, Vec3* t, ThreadTally& tally) {
   const State& s = state_;
@@ -589,7 +588,7 @@ void System::find_near_walls() {
   for (std::size_t i = 0; i < s.size(); ++i)
     for (int w = 0; w < 6; ++w) {
       const Wall& wall = walls_[w];
-      const double h = wall.sign * (x[i][wall.axis] - wall.position);
+      const double h = wall.height(x[i]);
       if (h < s.R[i] + reach + params_.skin) near_wall_.push_back({std::uint32_t(i), w});
     }
 }
@@ -609,14 +608,14 @@ void System::split_pairs() {
   pair_split_[0] = 0;
   if (T == 1) return;
   const std::vector<Vec3>& x = nlist_.positions_at_build();
-  const double near = nlist_.reach();
+  const double list_reach = nlist_.reach();
   std::vector<double> done(N);  // weight of rows 0..i
   double total = 0;
   for (std::size_t i = 0; i < N; ++i) {
     total += 1;
     for (std::uint32_t k = nlist_.start[i]; k < nlist_.start[i + 1]; ++k) {
       const std::uint32_t j = nlist_.j[k];
-      const double reach = s.R[i] + s.R[j] + near;
+      const double reach = s.R[i] + s.R[j] + list_reach;
       total += (x[i] - x[j]).squaredNorm() < reach * reach ? kTouchWeight : 1.0;
     }
     done[i] = total;
@@ -844,7 +843,7 @@ void System::add_wall_elastic_energy(Energies& e) const {
   for (std::size_t i = 0; i < s.size(); ++i)
     for (int w = 0; w < 6; ++w) {
       const Wall& wall = walls_[w];
-      const double d = s.R[i] - wall.sign * (s.x[i][wall.axis] - wall.position);
+      const double d = s.R[i] - wall.height(s.x[i]);
       if (d > 0)
         e.elastic_normal += Model::normal_law::elastic_energy(d, params_with(wall_const_[i]));
     }

@@ -51,6 +51,14 @@ struct Wall {
   int axis;         // 0, 1, 2
   double position;  // [m]
   double sign;      // +1: normal along +axis (the low face), -1 (the high face)
+  // Distance of a point from the plane, positive inside the box [m].
+  double height(const Vec3& x) const { return sign * (x[axis] - position); }
+  // Unit normal into the box.
+  Vec3 normal() const {
+    Vec3 n = Vec3::Zero();
+    n[axis] = sign;
+    return n;
+  }
 };
 std::array<Wall, 6> box_walls(const Box& box);
 
