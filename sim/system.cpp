@@ -128,9 +128,12 @@ PairParams System::wall_params(std::size_t i) const {
 
 void System::cache_pair_constants() {
   // Particles, list entries and wall histories (6 i + wall) are indexed with 32 bits, and a
-  // queued near entry carries an erase flag in its top bit: kept well inside both.
-  if (nlist_.pair_count() >= (std::size_t(1) << 31) / 8 || state_.size() >= (std::size_t(1) << 27))
-    throw std::length_error("the neighbour list has 2^28 or more pairs, or 2^27 or more particles");
+  // queued near entry (at most one per list entry) carries an erase flag in its top bit.
+  constexpr std::size_t kMaxEntries = std::size_t(1) << 31;
+  constexpr std::size_t kMaxParticles = (std::size_t(1) << 32) / 6;
+  if (nlist_.pair_count() >= kMaxEntries || state_.size() >= kMaxParticles)
+    throw std::length_error(
+        "the neighbour list has 2^31 or more pairs, or 2^32/6 or more particles");
   pair_const_.resize(nlist_.pair_count());
   for (std::size_t i = 0; i < state_.size(); ++i)
     for (std::uint32_t k = nlist_.start[i]; k < nlist_.start[i + 1]; ++k)
@@ -866,12 +869,10 @@ Energies System::energies() const {
   return e;
 }
 
-namespace {
 template <class T>
-std::size_t bytes(const std::vector<T>& v) {
+static std::size_t bytes(const std::vector<T>& v) {
   return v.capacity() * sizeof(T);
 }
-}  // namespace
 
 NearStats System::near_stats() const {
   NearStats n;
@@ -881,6 +882,18 @@ NearStats System::near_stats() const {
   }
   n.builds = near_builds_;
   return n;
+}
+
+std::size_t System::NearPairs::bytes() const {
+  return cohpack::bytes(k) + cohpack::bytes(i) + cohpack::bytes(j) + cohpack::bytes(reach2) +
+         cohpack::bytes(live);
+}
+
+std::size_t System::NearWalls::bytes() const {
+  std::size_t b = 0;
+  for (const auto* a : {&i, &hist, &coord}) b += cohpack::bytes(*a);
+  for (const auto* a : {&nx, &ny, &nz, &sign, &position, &reach}) b += cohpack::bytes(*a);
+  return b + cohpack::bytes(live);
 }
 
 std::size_t System::memory_bytes() const {
@@ -893,11 +906,7 @@ std::size_t System::memory_bytes() const {
        bytes(pair_split_);
   for (const ThreadTally& t : tally_) {
     b += bytes(t.f) + bytes(t.t) + bytes(t.contacts);
-    b += bytes(t.near.k) + bytes(t.near.i) + bytes(t.near.j) + bytes(t.near.reach2) +
-         bytes(t.near.live);
-    const NearWalls& nw = t.near_walls;
-    b += bytes(nw.i) + bytes(nw.hist) + bytes(nw.coord) + bytes(nw.nx) + bytes(nw.ny) +
-         bytes(nw.nz) + bytes(nw.sign) + bytes(nw.position) + bytes(nw.reach) + bytes(nw.live);
+    b += t.near.bytes() + t.near_walls.bytes();
   }
   return b;
 }

@@ -160,6 +160,7 @@ class System {
     std::size_t used = 0;  // entries before the padding
     void clear();
     void pad();
+    std::size_t bytes() const;  // capacity of all arrays
   };
   // A thread's (particle, wall) pairs within R + reach + near_skin at the near build or holding
   // a history, likewise.
@@ -171,6 +172,7 @@ class System {
     std::size_t used = 0;
     void clear();
     void pad();
+    std::size_t bytes() const;
   };
   // Per-thread accumulators, reduced in a fixed order so results do not depend on timing.
   struct ThreadTally {
