@@ -146,8 +146,8 @@ void System::cache_pair_constants() {
 // Flattened (COHPACK_FLATTEN: GCC had left tangential_history and the cross products as calls,
 // a third of the pair time).
 template <class Model>
-COHPACK_FLATTEN void System::pair_forces_recording(std::size_t i_begin, std::size_t i_end, Vec3* f,
-                                                   Vec3* t, ThreadTally& tally) {
+COHPACK_FLATTEN void System::pair_forces_recording(std::size_t i_begin, std::size_t i_end,
+                                                   const PairSinks& out, ThreadTally& tally) {
   const State& s = state_;
   const double dt = params_.dt;
   const double list_reach = nlist_.reach();
@@ -161,6 +161,8 @@ COHPACK_FLATTEN void System::pair_forces_recording(std::size_t i_begin, std::siz
   const Vec3* const w = s.w.data();
   const double* const R = s.R.data();
   PairParams p = base_;
+  Vec3* const f = out.f;
+  Vec3* const t = out.t;
   double E_diss = 0, W_coh = 0, max_ratio = tally.max_overlap_ratio;
   std::size_t touching = 0;
   for (std::size_t i = i_begin; i < i_end; ++i) {
@@ -189,9 +191,9 @@ COHPACK_FLATTEN void System::pair_forces_recording(std::size_t i_begin, std::siz
       hist[k] = c.xi;
       spring[k] = c.E_t;
       f[i] += c.F_i;
-      f[j] -= c.F_i;
+      out.f_j(j) -= c.F_i;
       t[i] += c.T_i;
-      t[j] += c.T_j;
+      out.t_j(j) += c.T_j;
       E_diss += c.P_diss * dt;
       W_coh += c.P_coh * dt;
       if (c.touching) {
@@ -385,7 +387,7 @@ inline unsigned lanes_to_apply(const PackMask& in, const std::uint8_t* live) {
 // sums are those of pair_forces_recording, bit for bit. (Evaluating every near entry instead spent
 // 40% of the lanes on pairs a few nanometres apart.)
 template <class Model>
-COHPACK_FLATTEN void System::pair_forces_near(Vec3* f, Vec3* t, ThreadTally& tally) {
+COHPACK_FLATTEN void System::pair_forces_near(const PairSinks& out, ThreadTally& tally) {
   const State& s = state_;
   const double dt = params_.dt;
   NearPairs& np = tally.near;
@@ -395,6 +397,8 @@ COHPACK_FLATTEN void System::pair_forces_near(Vec3* f, Vec3* t, ThreadTally& tal
   const Vec3* const v = s.v.data();
   const Vec3* const w = s.w.data();
   const double* const R = s.R.data();
+  Vec3* const f = out.f;
+  Vec3* const t = out.t;
   double E_diss = 0, W_coh = 0, max_ratio = tally.max_overlap_ratio;
   std::size_t touching = 0;
   constexpr std::uint32_t kErase = 0x80000000u;  // a queued entry out of reach
@@ -432,9 +436,9 @@ COHPACK_FLATTEN void System::pair_forces_near(Vec3* f, Vec3* t, ThreadTally& tal
       hist[k] = Vec3(c.xi.x[l], c.xi.y[l], c.xi.z[l]);
       spring[k] = c.E_t[l];
       f[i] += F;
-      f[j] -= F;
+      out.f_j(j) -= F;
       t[i] += Vec3(c.T_i.x[l], c.T_i.y[l], c.T_i.z[l]);
-      t[j] += Vec3(c.T_j.x[l], c.T_j.y[l], c.T_j.z[l]);
+      out.t_j(j) += Vec3(c.T_j.x[l], c.T_j.y[l], c.T_j.z[l]);
       E_diss += c.P_diss[l] * dt;
       W_coh += c.P_coh[l] * dt;
       const double d = c.d[l];
@@ -626,6 +630,17 @@ void System::split_pairs() {
   std::size_t k = 1;
   for (std::size_t i = 0; i < N && k < T; ++i)
     if (done[i] >= total * double(k) / double(T)) pair_split_[k++] = i + 1;
+  // Each thread's list rows from the next thread's range on (its buffered rows).
+  for (std::size_t m = 0; m < T; ++m) {
+    std::vector<std::uint32_t>& rows = tally_[m].far_rows;
+    rows.clear();
+    const std::size_t far = pair_split_[m + 1];
+    for (std::size_t i = pair_split_[m]; i < far; ++i)
+      for (std::uint32_t e = nlist_.start[i]; e < nlist_.start[i + 1]; ++e)
+        if (nlist_.j[e] >= far) rows.push_back(nlist_.j[e]);
+    std::sort(rows.begin(), rows.end());
+    rows.erase(std::unique(rows.begin(), rows.end()), rows.end());
+  }
 }
 
 // The list-derived data (thread split, near-wall list, pair constants) for the current list.
@@ -645,29 +660,25 @@ void System::prepare_for_list() {
 }
 
 // Thread me's part of a force evaluation, called inside a parallel region of threads_ threads:
-// its share of the pairs into its own buffer (thread 0: straight into the state), a barrier, then
-// for its chunk of particles the other threads' pair forces in thread order and the wall contacts.
-// After it, the forces of chunk(me) are complete (the others' chunks may not be yet).
-void System::force_phase(int me, bool rebuild_near, bool cleared) {
+// its share of the pairs (its own rows straight into the state, the later threads' rows into its
+// buffer), a barrier, then for its chunk of particles the earlier threads' buffers in thread
+// order and the wall contacts. After it, the forces of chunk(me) are complete (the others'
+// chunks may not be yet).
+void System::force_phase(int me, bool rebuild_near) {
   State& s = state_;
   const std::size_t N = s.size();
   const int T = threads_;
   ThreadTally& tally = tally_[std::size_t(me)];
-  Vec3* f = s.f.data();
-  Vec3* t = s.t.data();
-  if (me > 0) {
-    // A half list: this thread's pairs (i from its split on, j > i) touch no particle before it.
-    const std::size_t first = pair_split_[std::size_t(me)];
+  const std::size_t far = pair_split_[std::size_t(me) + 1];
+  if (far < N) {
     tally.f.resize(N);
     tally.t.resize(N);
-    std::fill(tally.f.begin() + std::ptrdiff_t(first), tally.f.end(), Vec3::Zero());
-    std::fill(tally.t.begin() + std::ptrdiff_t(first), tally.t.end(), Vec3::Zero());
-    f = tally.f.data();
-    t = tally.t.data();
-  } else if (!cleared) {
-    std::fill(s.f.begin(), s.f.end(), Vec3::Zero());
-    std::fill(s.t.begin(), s.t.end(), Vec3::Zero());
+    for (const std::uint32_t r : tally.far_rows) {
+      tally.f[r].setZero();
+      tally.t[r].setZero();
+    }
   }
+  const PairSinks out{s.f.data(), s.t.data(), tally.f.data(), tally.t.data(), std::uint32_t(far)};
   tally.contacts.clear();
   tally.touching = 0;
   tally.max_overlap_ratio = 0;
@@ -680,9 +691,9 @@ void System::force_phase(int me, bool rebuild_near, bool cleared) {
       [&](auto model) {
         using M = decltype(model);
         if (record)
-          pair_forces_recording<M>(pb, pe, f, t, tally);
+          pair_forces_recording<M>(pb, pe, out, tally);
         else
-          pair_forces_near<M>(f, t, tally);
+          pair_forces_near<M>(out, tally);
       },
       pair_model_);
   if (T > 1) {
@@ -691,11 +702,13 @@ void System::force_phase(int me, bool rebuild_near, bool cleared) {
   const auto p1 = clock::now();
   if (me == 0) timers_.pairs += seconds(p1 - p0);
   const std::size_t b = chunk_begin(me), e = chunk_begin(me + 1);
-  for (int k = 1; k < T; ++k) {
+  for (int k = 0; k + 1 < T; ++k) {
     const ThreadTally& other = tally_[std::size_t(k)];
-    for (std::size_t i = std::max(b, pair_split_[std::size_t(k)]); i < e; ++i) {
-      s.f[i] += other.f[i];
-      s.t[i] += other.t[i];
+    const std::vector<std::uint32_t>& rows = other.far_rows;
+    for (auto r = std::lower_bound(rows.begin(), rows.end(), std::uint32_t(b));
+         r != rows.end() && *r < e; ++r) {
+      s.f[*r] += other.f[*r];
+      s.t[*r] += other.t[*r];
     }
   }
   std::visit(
@@ -731,6 +744,8 @@ void System::gather_tallies() {
 
 void System::compute_forces() {
   prepare_for_list();
+  std::fill(state_.f.begin(), state_.f.end(), Vec3::Zero());
+  std::fill(state_.t.begin(), state_.t.end(), Vec3::Zero());
   const int T = threads_;
 #pragma omp parallel num_threads(T) if (T > 1)
   {
@@ -739,7 +754,7 @@ void System::compute_forces() {
 #else
     const int me = 0;
 #endif
-    force_phase(me, true, false);
+    force_phase(me, true);
   }
   gather_tallies();
   if (!record_) ++near_builds_;
@@ -812,7 +827,7 @@ void System::step() {
       t_drift = seconds(t1 - t0);
       t_list = seconds(t2 - t1);
     }
-    force_phase(me, rebuild_near, true);
+    force_phase(me, rebuild_near);
     const auto t3 = clock::now();
     for (std::size_t i = b; i < e; ++i) {
       s.v[i] += (s.f[i] * s.inv_m[i] + g) * half;
@@ -905,7 +920,7 @@ std::size_t System::memory_bytes() const {
   b += bytes(wall_xi_) + bytes(wall_energy_) + bytes(near_wall_) + bytes(contacts_) +
        bytes(pair_split_);
   for (const ThreadTally& t : tally_) {
-    b += bytes(t.f) + bytes(t.t) + bytes(t.contacts);
+    b += bytes(t.f) + bytes(t.t) + bytes(t.far_rows) + bytes(t.contacts);
     b += t.near.bytes() + t.near_walls.bytes();
   }
   return b;

@@ -174,9 +174,20 @@ class System {
     void pad();
     std::size_t bytes() const;
   };
+  // Where a thread's pair loop sums forces and torques: its own rows (i in its pair range, and
+  // any j below `far`) straight into the state, rows from `far` on (the next threads' rows,
+  // which they write at the same time) into its buffer, added in after the pair phase.
+  struct PairSinks {
+    Vec3 *f, *t;          // the state's forces and torques
+    Vec3 *f_far, *t_far;  // the thread's buffer
+    std::uint32_t far;    // first row of the next thread's pair range (N for the last thread)
+    Vec3& f_j(std::uint32_t j) const { return (j < far ? f : f_far)[j]; }
+    Vec3& t_j(std::uint32_t j) const { return (j < far ? t : t_far)[j]; }
+  };
   // Per-thread accumulators, reduced in a fixed order so results do not depend on timing.
   struct ThreadTally {
-    std::vector<Vec3> f, t;  // pair forces and torques of this thread's share
+    std::vector<Vec3> f, t;  // pair forces and torques on rows of later threads' ranges
+    std::vector<std::uint32_t> far_rows;  // those rows (sorted), from the list
     std::vector<ContactRecord> contacts;
     std::size_t touching = 0;
     double max_overlap_ratio = 0;
@@ -214,14 +225,14 @@ class System {
   };
   // Recording steps: one contact at a time over the whole list, with a ContactRecord each.
   template <class Model>
-  void pair_forces_recording(std::size_t i_begin, std::size_t i_end, Vec3* f, Vec3* t,
+  void pair_forces_recording(std::size_t i_begin, std::size_t i_end, const PairSinks& out,
                              ThreadTally& tally);
   template <class Model>
   void wall_forces_recording(std::size_t k_begin, std::size_t k_end, ThreadTally& tally);
   // Other steps: the near lists, kLanes contacts at a time (the same values and sums).
   void build_near(int me);
   template <class Model>
-  void pair_forces_near(Vec3* f, Vec3* t, ThreadTally& tally);
+  void pair_forces_near(const PairSinks& out, ThreadTally& tally);
   template <class Model>
   void wall_forces_near(ThreadTally& tally);
   void find_near_walls();
@@ -233,8 +244,8 @@ class System {
   void prepare_for_list();
   void rebuild_list();
   void sort_particles();
-  // cleared: the step has already zeroed the forces and torques.
-  void force_phase(int me, bool rebuild_near, bool cleared);
+  // The forces and torques must be zero when it starts.
+  void force_phase(int me, bool rebuild_near);
   void gather_tallies();
   // Thread k integrates, reduces and handles the walls of particles [chunk_begin(k),
   // chunk_begin(k + 1)).
