@@ -145,9 +145,9 @@ void System::cache_pair_constants() {
 
 // Flattened (COHPACK_FLATTEN: GCC had left tangential_history and the cross products as calls,
 // a third of the pair time).
-template <class Model>
+template <class Model, class Sinks>
 COHPACK_FLATTEN void System::pair_forces_recording(std::size_t i_begin, std::size_t i_end,
-                                                   const PairSinks& out, ThreadTally& tally) {
+                                                   const Sinks& out, ThreadTally& tally) {
   const State& s = state_;
   const double dt = params_.dt;
   const double list_reach = nlist_.reach();
@@ -386,8 +386,8 @@ inline unsigned lanes_to_apply(const PackMask& in, const std::uint8_t* live) {
 // (evaluate_any, which evaluate() is for one pair), the results applied in list order, so the
 // sums are those of pair_forces_recording, bit for bit. (Evaluating every near entry instead spent
 // 40% of the lanes on pairs a few nanometres apart.)
-template <class Model>
-COHPACK_FLATTEN void System::pair_forces_near(const PairSinks& out, ThreadTally& tally) {
+template <class Model, class Sinks>
+COHPACK_FLATTEN void System::pair_forces_near(const Sinks& out, ThreadTally& tally) {
   const State& s = state_;
   const double dt = params_.dt;
   NearPairs& np = tally.near;
@@ -678,7 +678,9 @@ void System::force_phase(int me, bool rebuild_near) {
       tally.t[r].setZero();
     }
   }
-  const PairSinks out{s.f.data(), s.t.data(), tally.f.data(), tally.t.data(), std::uint32_t(far)};
+  const PairSinks<true> split{s.f.data(), s.t.data(), tally.f.data(), tally.t.data(),
+                              std::uint32_t(far)};
+  const PairSinks<false> direct{s.f.data(), s.t.data(), nullptr, nullptr, std::uint32_t(N)};
   tally.contacts.clear();
   tally.touching = 0;
   tally.max_overlap_ratio = 0;
@@ -690,10 +692,14 @@ void System::force_phase(int me, bool rebuild_near) {
   std::visit(
       [&](auto model) {
         using M = decltype(model);
-        if (record)
-          pair_forces_recording<M>(pb, pe, out, tally);
+        if (record && far < N)
+          pair_forces_recording<M>(pb, pe, split, tally);
+        else if (record)
+          pair_forces_recording<M>(pb, pe, direct, tally);
+        else if (far < N)
+          pair_forces_near<M>(split, tally);
         else
-          pair_forces_near<M>(out, tally);
+          pair_forces_near<M>(direct, tally);
       },
       pair_model_);
   if (T > 1) {

@@ -177,12 +177,20 @@ class System {
   // Where a thread's pair loop sums forces and torques: its own rows (i in its pair range, and
   // any j below `far`) straight into the state, rows from `far` on (the next threads' rows,
   // which they write at the same time) into its buffer, added in after the pair phase.
+  // Split = false: the last thread's (or the only one's), all rows straight into the state.
+  template <bool Split>
   struct PairSinks {
     Vec3 *f, *t;          // the state's forces and torques
     Vec3 *f_far, *t_far;  // the thread's buffer
-    std::uint32_t far;    // first row of the next thread's pair range (N for the last thread)
-    Vec3& f_j(std::uint32_t j) const { return (j < far ? f : f_far)[j]; }
-    Vec3& t_j(std::uint32_t j) const { return (j < far ? t : t_far)[j]; }
+    std::uint32_t far;    // first row of the next thread's pair range
+    Vec3& f_j(std::uint32_t j) const {
+      if constexpr (Split) return (j < far ? f : f_far)[j];
+      return f[j];
+    }
+    Vec3& t_j(std::uint32_t j) const {
+      if constexpr (Split) return (j < far ? t : t_far)[j];
+      return t[j];
+    }
   };
   // Per-thread accumulators, reduced in a fixed order so results do not depend on timing.
   struct ThreadTally {
@@ -224,15 +232,15 @@ class System {
     int wall;
   };
   // Recording steps: one contact at a time over the whole list, with a ContactRecord each.
-  template <class Model>
-  void pair_forces_recording(std::size_t i_begin, std::size_t i_end, const PairSinks& out,
+  template <class Model, class Sinks>
+  void pair_forces_recording(std::size_t i_begin, std::size_t i_end, const Sinks& out,
                              ThreadTally& tally);
   template <class Model>
   void wall_forces_recording(std::size_t k_begin, std::size_t k_end, ThreadTally& tally);
   // Other steps: the near lists, kLanes contacts at a time (the same values and sums).
   void build_near(int me);
-  template <class Model>
-  void pair_forces_near(const PairSinks& out, ThreadTally& tally);
+  template <class Model, class Sinks>
+  void pair_forces_near(const Sinks& out, ThreadTally& tally);
   template <class Model>
   void wall_forces_near(ThreadTally& tally);
   void find_near_walls();
