@@ -692,14 +692,16 @@ void System::force_phase(int me, bool rebuild_near) {
   std::visit(
       [&](auto model) {
         using M = decltype(model);
-        if (record && far < N)
-          pair_forces_recording<M>(pb, pe, split, tally);
-        else if (record)
-          pair_forces_recording<M>(pb, pe, direct, tally);
-        else if (far < N)
-          pair_forces_near<M>(split, tally);
+        const auto pairs = [&](const auto& out) {
+          if (record)
+            pair_forces_recording<M>(pb, pe, out, tally);
+          else
+            pair_forces_near<M>(out, tally);
+        };
+        if (far < N)
+          pairs(split);
         else
-          pair_forces_near<M>(direct, tally);
+          pairs(direct);
       },
       pair_model_);
   if (T > 1) {
