@@ -515,6 +515,115 @@ COHPACK_FLATTEN void System::wall_forces_near(ThreadTally& tally) {
   }
 }
 namespace {
+// The integrator's loops, kLanes particles at a time in the arrays' own layout: the Vec3 fields of
+// 8 particles are 3 consecutive Packs (x0 y0 z0 x1 ...), the per-particle factors are spread to
+// that layout by shuffles, so every element sees the operations the per-particle code performs
+// (and the same bits); the Eigen loops had reloaded every array pointer per particle and done
+// one component pair and one scalar at a time.
+struct Spread {
+  Pack a[3];
+};
+inline Spread spread(const Pack& p) {
+  return {{__builtin_shuffle(p, PackMask{0, 0, 0, 1, 1, 1, 2, 2}),
+           __builtin_shuffle(p, PackMask{2, 3, 3, 3, 4, 4, 4, 5}),
+           __builtin_shuffle(p, PackMask{5, 5, 6, 6, 6, 7, 7, 7})}};
+}
+inline Spread spread(const Vec3& g) {
+  return {{Pack{g.x(), g.y(), g.z(), g.x(), g.y(), g.z(), g.x(), g.y()},
+           Pack{g.z(), g.x(), g.y(), g.z(), g.x(), g.y(), g.z(), g.x()},
+           Pack{g.y(), g.z(), g.x(), g.y(), g.z(), g.x(), g.y(), g.z()}}};
+}
+inline void store(double* a, const Pack& v) {
+  std::memcpy(a, &v, sizeof v);
+}
+// Per particle of 8, (s_x + s_y) + s_z of the interleaved squares in q (Eigen's squaredNorm).
+inline Pack sum_components(const Pack* q) {
+  const Pack t0 = __builtin_shuffle(q[0], q[1], PackMask{0, 3, 6, 9, 12, 15, 0, 0});
+  const Pack t1 = __builtin_shuffle(q[0], q[1], PackMask{1, 4, 7, 10, 13, 0, 0, 0});
+  const Pack t2 = __builtin_shuffle(q[0], q[1], PackMask{2, 5, 8, 11, 14, 0, 0, 0});
+  const Pack sx = __builtin_shuffle(t0, q[2], PackMask{0, 1, 2, 3, 4, 5, 10, 13});
+  const Pack sy = __builtin_shuffle(t1, q[2], PackMask{0, 1, 2, 3, 4, 8, 11, 14});
+  const Pack sz = __builtin_shuffle(t2, q[2], PackMask{0, 1, 2, 3, 4, 9, 12, 15});
+  return (sx + sy) + sz;
+}
+inline Pack lane_max(const Pack& a, const Pack& b) {
+  return a < b ? b : a;
+}  // std::max per lane
+inline double max_of(const Pack& a, double m) {
+  for (int l = 0; l < kLanes; ++l) m = std::max(m, a[l]);
+  return m;
+}
+// v += (f / m + g) dt/2, w += t / I dt/2 for particles [b, e).
+void half_kick(State& s, std::size_t b, std::size_t e, const Vec3& g, double half) {
+  const double* const f = s.f.data()->data();
+  const double* const t = s.t.data()->data();
+  double* const v = s.v.data()->data();
+  double* const w = s.w.data()->data();
+  const Spread G = spread(g);
+  std::size_t i = b;
+  for (; i + kLanes <= e; i += kLanes) {
+    const Spread M = spread(load(&s.inv_m[i])), J = spread(load(&s.inv_I[i]) * half);
+    for (int q = 0; q < 3; ++q) {
+      const std::size_t o = 3 * i + std::size_t(q) * kLanes;
+      store(v + o, load(v + o) + (load(f + o) * M.a[q] + G.a[q]) * half);
+      store(w + o, load(w + o) + load(t + o) * J.a[q]);
+    }
+  }
+  for (; i < e; ++i) {
+    s.v[i] += (s.f[i] * s.inv_m[i] + g) * half;
+    s.w[i] += s.t[i] * (s.inv_I[i] * half);
+  }
+}
+// The step's first half: half_kick, forces and torques cleared, x += v dt for particles [b, e).
+// Returns the largest squared travel since x0 and since x_near (x0 may be null: not tracked).
+std::pair<double, double> kick_drift(State& s, std::size_t b, std::size_t e, const Vec3& g,
+                                     double half, double dt, const Vec3* x0_v,
+                                     const Vec3* x_near_v) {
+  double* const f = s.f.data()->data();
+  double* const t = s.t.data()->data();
+  double* const v = s.v.data()->data();
+  double* const w = s.w.data()->data();
+  double* const x = s.x.data()->data();
+  const double* const x0 = x0_v != nullptr ? x0_v->data() : x;
+  const double* const x_near = x_near_v->data();
+  const Spread G = spread(g);
+  Pack travel{}, near_travel{};
+  std::size_t i = b;
+  for (; i + kLanes <= e; i += kLanes) {
+    const Spread M = spread(load(&s.inv_m[i])), J = spread(load(&s.inv_I[i]) * half);
+    Pack d0[3], dn[3];
+    for (int q = 0; q < 3; ++q) {
+      const std::size_t o = 3 * i + std::size_t(q) * kLanes;
+      const Pack vq = load(v + o) + (load(f + o) * M.a[q] + G.a[q]) * half;
+      store(v + o, vq);
+      store(w + o, load(w + o) + load(t + o) * J.a[q]);
+      store(f + o, Pack{});
+      store(t + o, Pack{});
+      const Pack xq = load(x + o) + vq * dt;
+      store(x + o, xq);
+      d0[q] = xq - load(x0 + o);
+      d0[q] *= d0[q];
+      dn[q] = xq - load(x_near + o);
+      dn[q] *= dn[q];
+    }
+    travel = lane_max(travel, sum_components(d0));
+    near_travel = lane_max(near_travel, sum_components(dn));
+  }
+  double travel2 = max_of(travel, 0.0), near_travel2 = max_of(near_travel, 0.0);
+  for (; i < e; ++i) {
+    s.v[i] += (s.f[i] * s.inv_m[i] + g) * half;
+    s.w[i] += s.t[i] * (s.inv_I[i] * half);
+    s.f[i].setZero();
+    s.t[i].setZero();
+    s.x[i] += s.v[i] * dt;
+    if (x0_v != nullptr) travel2 = std::max(travel2, (s.x[i] - x0_v[i]).squaredNorm());
+    near_travel2 = std::max(near_travel2, (s.x[i] - x_near_v[i]).squaredNorm());
+  }
+  return {x0_v != nullptr ? travel2 : 0.0, near_travel2};
+}
+}  // namespace
+
+namespace {
 // Bits of v spread to every third position (v < 2^21).
 std::uint64_t spread3(std::uint64_t v) {
   v &= 0x1fffff;
@@ -797,18 +906,10 @@ void System::step() {
     const std::vector<Vec3>& x0 = nlist_.positions_at_build();
     const bool have_x0 = x0.size() == s.size();
     const Vec3* const x_near = x_at_near_.data();
-    double travel2 = 0, near_travel2 = 0;
     // The forces are cleared here, each thread its own chunk: when thread 0 cleared them all,
     // the other chunks' cache lines crossed between the cores twice a step.
-    for (std::size_t i = b; i < e; ++i) {
-      s.v[i] += (s.f[i] * s.inv_m[i] + g) * half;
-      s.w[i] += s.t[i] * (s.inv_I[i] * half);
-      s.f[i].setZero();
-      s.t[i].setZero();
-      s.x[i] += s.v[i] * dt;
-      if (have_x0) travel2 = std::max(travel2, (s.x[i] - x0[i]).squaredNorm());
-      near_travel2 = std::max(near_travel2, (s.x[i] - x_near[i]).squaredNorm());
-    }
+    const auto [travel2, near_travel2] =
+        kick_drift(s, b, e, g, half, dt, have_x0 ? x0.data() : nullptr, x_near);
     tally_[std::size_t(me)].travel2 = travel2;
     tally_[std::size_t(me)].near_travel2 = near_travel2;
     if (T > 1) {
@@ -837,10 +938,7 @@ void System::step() {
     }
     force_phase(me, rebuild_near);
     const auto t3 = clock::now();
-    for (std::size_t i = b; i < e; ++i) {
-      s.v[i] += (s.f[i] * s.inv_m[i] + g) * half;
-      s.w[i] += s.t[i] * (s.inv_I[i] * half);
-    }
+    half_kick(s, b, e, g, half);
     if (me == 0) t_drift += seconds(clock::now() - t3);
   }
   gather_tallies();
