@@ -359,11 +359,13 @@ inline Pack load(const double* a) {
   return v;
 }
 // The per-pair part of PairParams for kLanes pairs: the PairConst records rec[idx[l]].
+// wide_base: run_wide of the run-wide part.
 template <class Const>
-PairParamsT<Pack> wide_params(const PairParams& base, const Const* rec, const std::uint32_t* idx) {
+PairParamsT<Pack> wide_params(const PairParamsT<Pack>& wide_base, const Const* rec,
+                              const std::uint32_t* idx) {
   static_assert(sizeof(Const) == 6 * sizeof(double));
   const double* c = &rec->R_star;
-  PairParamsT<Pack> p = run_wide<Pack>(base);
+  PairParamsT<Pack> p = wide_base;
   p.R_star = gather<6>(c + 0, idx);
   p.m_star = gather<6>(c + 1, idx);
   p.k_hooke = gather<6>(c + 2, idx);
@@ -390,15 +392,25 @@ template <class Model, class Sinks>
 COHPACK_FLATTEN void System::pair_forces_near(const Sinks& out, ThreadTally& tally) {
   const State& s = state_;
   const double dt = params_.dt;
-  NearPairs& np = tally.near;
+  // Raw pointers in locals: the live flags are bytes, which may alias anything, so through the
+  // vectors every flag written made the compiler reload every array's address.
+  const std::uint32_t* const ni = tally.near.i.data();
+  const std::uint32_t* const nj = tally.near.j.data();
+  const std::uint32_t* const nk = tally.near.k.data();
+  const double* const reach2 = tally.near.reach2.data();
+  std::uint8_t* const live = tally.near.live.data();
+  const std::size_t n_near = tally.near.k.size();
+  const PairConst* const pair_const = pair_const_.data();
+  const PairParamsT<Pack> base = run_wide<Pack>(base_);
+  const Sinks o = out;
   Vec3* const hist = nlist_.xi.data();
   double* const spring = nlist_.spring_energy.data();
   const Vec3* const x = s.x.data();
   const Vec3* const v = s.v.data();
   const Vec3* const w = s.w.data();
   const double* const R = s.R.data();
-  Vec3* const f = out.f;
-  Vec3* const t = out.t;
+  Vec3* const f = o.f;
+  Vec3* const t = o.t;
   double E_diss = 0, W_coh = 0, max_ratio = tally.max_overlap_ratio;
   std::size_t touching = 0;
   constexpr std::uint32_t kErase = 0x80000000u;  // a queued entry out of reach
@@ -409,9 +421,9 @@ COHPACK_FLATTEN void System::pair_forces_near(const Sinks& out, ThreadTally& tal
     std::uint32_t ii[kLanes], jj[kLanes], kk[kLanes];
     for (int l = 0; l < kLanes; ++l) {
       const std::uint32_t e = queue[l < count ? l : 0] & ~kErase;
-      ii[l] = np.i[e];
-      jj[l] = np.j[e];
-      kk[l] = np.k[e];
+      ii[l] = ni[e];
+      jj[l] = nj[e];
+      kk[l] = nk[e];
     }
     const PackVec3 delta = gather3(x, ii) - gather3(x, jj);
     const Pack r = root(dot(delta, delta));
@@ -419,9 +431,8 @@ COHPACK_FLATTEN void System::pair_forces_near(const Sinks& out, ThreadTally& tal
     const Pack R_i = gather<1>(R, ii), R_j = gather<1>(R, jj);
     const SphereSphereT<Pack> g{delta * inv_r, r, R_i, R_j, inv_r};
     const KinematicsT<Pack> kin{gather3(v, ii) - gather3(v, jj), gather3(w, ii), gather3(w, jj)};
-    const TouchingResult<Pack> c =
-        Model::evaluate_any(g, kin, wide_params(base_, pair_const_.data(), kk), gather3(hist, kk),
-                            dt, gather<1>(spring, kk));
+    const TouchingResult<Pack> c = Model::evaluate_any(
+        g, kin, wide_params(base, pair_const, kk), gather3(hist, kk), dt, gather<1>(spring, kk));
     for (int l = 0; l < count; ++l) {
       const std::uint32_t i = ii[l], j = jj[l], k = kk[l];
       const std::uint32_t e = queue[l] & ~kErase;
@@ -429,32 +440,32 @@ COHPACK_FLATTEN void System::pair_forces_near(const Sinks& out, ThreadTally& tal
         E_diss += spring[k];
         hist[k].setZero();
         spring[k] = 0;
-        np.live[e] = 0;
+        live[e] = 0;
         continue;
       }
       const Vec3 F(c.F_i.x[l], c.F_i.y[l], c.F_i.z[l]);
       hist[k] = Vec3(c.xi.x[l], c.xi.y[l], c.xi.z[l]);
       spring[k] = c.E_t[l];
       f[i] += F;
-      out.f_j(j) -= F;
+      o.f_j(j) -= F;
       t[i] += Vec3(c.T_i.x[l], c.T_i.y[l], c.T_i.z[l]);
-      out.t_j(j) += Vec3(c.T_j.x[l], c.T_j.y[l], c.T_j.z[l]);
+      o.t_j(j) += Vec3(c.T_j.x[l], c.T_j.y[l], c.T_j.z[l]);
       E_diss += c.P_diss[l] * dt;
       W_coh += c.P_coh[l] * dt;
       const double d = c.d[l];
-      np.live[e] = d > 0.0;
+      live[e] = d > 0.0;
       touching += d > 0.0;
       const double R_min = std::min(R_i[l], R_j[l]);
       if (d > max_ratio * R_min * (1.0 - 1e-12)) max_ratio = std::max(max_ratio, d / R_min);
     }
   };
-  for (std::size_t e0 = 0; e0 < np.k.size(); e0 += kLanes) {
-    const PackVec3 delta = gather3(x, &np.i[e0]) - gather3(x, &np.j[e0]);
-    const PackMask in = dot(delta, delta) < load(&np.reach2[e0]);
+  for (std::size_t e0 = 0; e0 < n_near; e0 += kLanes) {
+    const PackVec3 delta = gather3(x, ni + e0) - gather3(x, nj + e0);
+    const PackMask in = dot(delta, delta) < load(reach2 + e0);
     for (int l = 0; l < kLanes; ++l) {  // branch-free compaction
-      const bool live = np.live[e0 + std::size_t(l)] != 0;
+      const bool held = live[e0 + std::size_t(l)] != 0;
       queue[queued] = (std::uint32_t(e0) + std::uint32_t(l)) | (in[l] ? 0u : kErase);
-      queued += (in[l] != 0) | live;
+      queued += (in[l] != 0) | held;
     }
     if (queued >= kLanes) {
       evaluate(kLanes);
@@ -473,46 +484,65 @@ template <class Model>
 COHPACK_FLATTEN void System::wall_forces_near(ThreadTally& tally) {
   State& s = state_;
   const double dt = params_.dt;
-  NearWalls& nw = tally.near_walls;
+  const NearWalls& nw = tally.near_walls;
+  // Raw pointers and sums in locals, as in pair_forces_near.
+  const std::uint32_t *const n_i = nw.i.data(), *const n_hist = nw.hist.data();
+  const std::uint32_t* const n_coord = nw.coord.data();
+  const double *const n_x = nw.nx.data(), *const n_y = nw.ny.data(), *const n_z = nw.nz.data();
+  const double *const sign = nw.sign.data(), *const position = nw.position.data();
+  const double* const reach = nw.reach.data();
+  std::uint8_t* const live = tally.near_walls.live.data();
+  const std::size_t n_near = nw.i.size();
+  const double* const x = s.x.data()->data();
+  const double* const R = s.R.data();
+  const Vec3 *const v = s.v.data(), *const w = s.w.data();
+  Vec3 *const f = s.f.data(), *const t = s.t.data();
+  Vec3* const xi = wall_xi_.data();
+  double* const spring = wall_energy_.data();
+  const PairConst* const wall_const = wall_const_.data();
+  const PairParamsT<Pack> base = run_wide<Pack>(base_);
   const PackVec3 zero3 = Lanes<Pack>::zero3();
-  for (std::size_t e0 = 0; e0 < nw.i.size(); e0 += kLanes) {
-    const std::uint32_t* const ii = &nw.i[e0];
-    const std::uint32_t* const hh = &nw.hist[e0];
-    const Pack h = load(&nw.sign[e0]) *
-                   (gather<1>(s.x.data()->data(), &nw.coord[e0]) - load(&nw.position[e0]));
-    const PackMask in = h < load(&nw.reach[e0]);
-    unsigned todo = lanes_to_apply(in, &nw.live[e0]);
+  double E_diss = tally.E_diss, W_coh = tally.W_coh, max_ratio = tally.max_overlap_ratio;
+  std::size_t touching = 0;
+  for (std::size_t e0 = 0; e0 < n_near; e0 += kLanes) {
+    const std::uint32_t* const ii = n_i + e0;
+    const std::uint32_t* const hh = n_hist + e0;
+    const Pack h = load(sign + e0) * (gather<1>(x, n_coord + e0) - load(position + e0));
+    const PackMask in = h < load(reach + e0);
+    unsigned todo = lanes_to_apply(in, live + e0);
     if (todo == 0) continue;
-    const Pack R_i = gather<1>(s.R.data(), ii);
-    const SpherePlaneT<Pack> g{{load(&nw.nx[e0]), load(&nw.ny[e0]), load(&nw.nz[e0])}, h, R_i};
-    const KinematicsT<Pack> kin{gather3(s.v.data(), ii), gather3(s.w.data(), ii), zero3};
-    const TouchingResult<Pack> c =
-        Model::evaluate_any(g, kin, wide_params(base_, wall_const_.data(), ii),
-                            gather3(wall_xi_.data(), hh), dt, gather<1>(wall_energy_.data(), hh));
+    const Pack R_i = gather<1>(R, ii);
+    const SpherePlaneT<Pack> g{{load(n_x + e0), load(n_y + e0), load(n_z + e0)}, h, R_i};
+    const KinematicsT<Pack> kin{gather3(v, ii), gather3(w, ii), zero3};
+    const TouchingResult<Pack> c = Model::evaluate_any(g, kin, wide_params(base, wall_const, ii),
+                                                       gather3(xi, hh), dt, gather<1>(spring, hh));
     while (todo != 0) {
       const int l = __builtin_ctz(todo);
       todo &= todo - 1;
       const std::uint32_t i = ii[l], hk = hh[l];
       if (!in[l]) {
-        tally.E_diss += wall_energy_[hk];
-        wall_xi_[hk].setZero();
-        wall_energy_[hk] = 0;
-        nw.live[e0 + std::size_t(l)] = 0;
+        E_diss += spring[hk];
+        xi[hk].setZero();
+        spring[hk] = 0;
+        live[e0 + std::size_t(l)] = 0;
         continue;
       }
-      wall_xi_[hk] = Vec3(c.xi.x[l], c.xi.y[l], c.xi.z[l]);
-      wall_energy_[hk] = c.E_t[l];
-      s.f[i] += Vec3(c.F_i.x[l], c.F_i.y[l], c.F_i.z[l]);
-      s.t[i] += Vec3(c.T_i.x[l], c.T_i.y[l], c.T_i.z[l]);
-      tally.E_diss += c.P_diss[l] * dt;
-      tally.W_coh += c.P_coh[l] * dt;
+      xi[hk] = Vec3(c.xi.x[l], c.xi.y[l], c.xi.z[l]);
+      spring[hk] = c.E_t[l];
+      f[i] += Vec3(c.F_i.x[l], c.F_i.y[l], c.F_i.z[l]);
+      t[i] += Vec3(c.T_i.x[l], c.T_i.y[l], c.T_i.z[l]);
+      E_diss += c.P_diss[l] * dt;
+      W_coh += c.P_coh[l] * dt;
       const double d = c.d[l];
-      nw.live[e0 + std::size_t(l)] = d > 0.0;
-      tally.touching += d > 0.0;
-      if (d > tally.max_overlap_ratio * R_i[l] * (1.0 - 1e-12))
-        tally.max_overlap_ratio = std::max(tally.max_overlap_ratio, d / R_i[l]);
+      live[e0 + std::size_t(l)] = d > 0.0;
+      touching += d > 0.0;
+      if (d > max_ratio * R_i[l] * (1.0 - 1e-12)) max_ratio = std::max(max_ratio, d / R_i[l]);
     }
   }
+  tally.E_diss = E_diss;
+  tally.W_coh = W_coh;
+  tally.touching += touching;
+  tally.max_overlap_ratio = max_ratio;
 }
 namespace {
 // The integrator's loops, kLanes particles at a time in the arrays' own layout: the Vec3 fields of
