@@ -9,6 +9,9 @@
 #ifdef _OPENMP
 #include <omp.h>
 #endif
+#ifdef __AVX512VL__
+#include <immintrin.h>
+#endif
 
 // The hot loops are flattened: every law, Eigen expression and the composition is inlined, so
 // the per-pair temporaries live in registers. Not in sanitizer builds: there flattening made this
@@ -380,6 +383,92 @@ inline unsigned lanes_to_apply(const PackMask& in, const std::uint8_t* live) {
   for (int l = 0; l < kLanes; ++l) m |= unsigned((in[l] != 0) | (live[l] != 0)) << l;
   return m;
 }
+// The near entries waiting to be evaluated, in list order: their entry (with kErase set when out
+// of reach: the history is to be erased), particles, list entry and the separation x_i - x_j the
+// reach test computed (the law gets the same numbers without gathering the positions again).
+struct PairQueue {
+  static constexpr std::uint32_t kErase = 0x80000000u;
+  static constexpr int kSize = 2 * kLanes;
+  alignas(64) std::uint32_t e[kSize], i[kSize], j[kSize], k[kSize];
+  alignas(64) double dx[kSize], dy[kSize], dz[kSize];
+  int n = 0;
+  // Append entries e0 + l for the lanes l set in `take` (n + kLanes <= kSize), with kErase for
+  // those not set in `in`.
+  void push(unsigned take, unsigned in, std::uint32_t e0, const std::uint32_t* ni,
+            const std::uint32_t* nj, const std::uint32_t* nk, const PackVec3& d) {
+#ifdef __AVX512VL__
+    const __mmask8 m = __mmask8(take);
+    const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+    const __m256i erase = _mm256_maskz_mov_epi32(__mmask8(~in), _mm256_set1_epi32(int(kErase)));
+    const __m256i ev = _mm256_or_si256(_mm256_add_epi32(_mm256_set1_epi32(int(e0)), lane), erase);
+    const auto put32 = [&](std::uint32_t* to, __m256i v) {
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(to + n), _mm256_maskz_compress_epi32(m, v));
+    };
+    const auto get32 = [](const std::uint32_t* a) {
+      return _mm256_loadu_si256(reinterpret_cast<const __m256i*>(a));
+    };
+    put32(e, ev);
+    put32(i, get32(ni));
+    put32(j, get32(nj));
+    put32(k, get32(nk));
+    const auto put64 = [&](double* to, const Pack& v) {
+      __m512d r;
+      std::memcpy(&r, &v, sizeof r);
+      _mm512_storeu_pd(to + n, _mm512_maskz_compress_pd(m, r));
+    };
+    put64(dx, d.x);
+    put64(dy, d.y);
+    put64(dz, d.z);
+    n += __builtin_popcount(take);
+#else
+    for (int l = 0; l < kLanes; ++l) {  // branch-free compaction
+      e[n] = (e0 + std::uint32_t(l)) | (((in >> l) & 1u) != 0 ? 0u : kErase);
+      i[n] = ni[l];
+      j[n] = nj[l];
+      k[n] = nk[l];
+      dx[n] = d.x[l];
+      dy[n] = d.y[l];
+      dz[n] = d.z[l];
+      n += int((take >> l) & 1u);
+    }
+#endif
+  }
+  // Drop the first kLanes entries (n >= kLanes).
+  void pop_batch() {
+    n -= kLanes;
+    std::memcpy(e, e + kLanes, sizeof(std::uint32_t) * kLanes);
+    std::memcpy(i, i + kLanes, sizeof(std::uint32_t) * kLanes);
+    std::memcpy(j, j + kLanes, sizeof(std::uint32_t) * kLanes);
+    std::memcpy(k, k + kLanes, sizeof(std::uint32_t) * kLanes);
+    std::memcpy(dx, dx + kLanes, sizeof(double) * kLanes);
+    std::memcpy(dy, dy + kLanes, sizeof(double) * kLanes);
+    std::memcpy(dz, dz + kLanes, sizeof(double) * kLanes);
+  }
+  // Lanes n.. of the first batch repeat entry 0 (valid indices for a last, partial batch).
+  void fill_batch() {
+    for (int l = n; l < kLanes; ++l) {
+      e[l] = e[0];
+      i[l] = i[0];
+      j[l] = j[0];
+      k[l] = k[0];
+      dx[l] = dx[0];
+      dy[l] = dy[0];
+      dz[l] = dz[0];
+    }
+  }
+};
+inline unsigned bits_of(const PackMask& m) {
+  unsigned b = 0;
+  for (int l = 0; l < kLanes; ++l) b |= unsigned(m[l] != 0) << l;
+  return b;
+}
+inline unsigned held_bits(const std::uint8_t* live) {
+  std::uint64_t v;
+  std::memcpy(&v, live, sizeof v);
+  unsigned b = 0;
+  for (int l = 0; l < kLanes; ++l) b |= unsigned(((v >> (8 * l)) & 0xffu) != 0) << l;
+  return b;
+}
 }  // namespace
 
 // The pair loop of a step without recording, over the thread's near list. Its entries are tested
@@ -413,19 +502,11 @@ COHPACK_FLATTEN void System::pair_forces_near(const Sinks& out, ThreadTally& tal
   Vec3* const t = o.t;
   double E_diss = 0, W_coh = 0, max_ratio = tally.max_overlap_ratio;
   std::size_t touching = 0;
-  constexpr std::uint32_t kErase = 0x80000000u;  // a queued entry out of reach
-  std::uint32_t queue[2 * kLanes];
-  int queued = 0;
+  PairQueue q{};
   // The first `count` queued entries (count <= kLanes; the other lanes repeat the first).
   const auto evaluate = [&](int count) {
-    std::uint32_t ii[kLanes], jj[kLanes], kk[kLanes];
-    for (int l = 0; l < kLanes; ++l) {
-      const std::uint32_t e = queue[l < count ? l : 0] & ~kErase;
-      ii[l] = ni[e];
-      jj[l] = nj[e];
-      kk[l] = nk[e];
-    }
-    const PackVec3 delta = gather3(x, ii) - gather3(x, jj);
+    const std::uint32_t *const ii = q.i, *const jj = q.j, *const kk = q.k;
+    const PackVec3 delta{load(q.dx), load(q.dy), load(q.dz)};
     const Pack r = root(dot(delta, delta));
     const Pack inv_r = 1.0 / r;
     const Pack R_i = gather<1>(R, ii), R_j = gather<1>(R, jj);
@@ -435,8 +516,8 @@ COHPACK_FLATTEN void System::pair_forces_near(const Sinks& out, ThreadTally& tal
         g, kin, wide_params(base, pair_const, kk), gather3(hist, kk), dt, gather<1>(spring, kk));
     for (int l = 0; l < count; ++l) {
       const std::uint32_t i = ii[l], j = jj[l], k = kk[l];
-      const std::uint32_t e = queue[l] & ~kErase;
-      if (queue[l] & kErase) {  // apart: the history is erased
+      const std::uint32_t e = q.e[l] & ~PairQueue::kErase;
+      if (q.e[l] & PairQueue::kErase) {  // apart: the history is erased
         E_diss += spring[k];
         hist[k].setZero();
         spring[k] = 0;
@@ -461,19 +542,18 @@ COHPACK_FLATTEN void System::pair_forces_near(const Sinks& out, ThreadTally& tal
   };
   for (std::size_t e0 = 0; e0 < n_near; e0 += kLanes) {
     const PackVec3 delta = gather3(x, ni + e0) - gather3(x, nj + e0);
-    const PackMask in = dot(delta, delta) < load(reach2 + e0);
-    for (int l = 0; l < kLanes; ++l) {  // branch-free compaction
-      const bool held = live[e0 + std::size_t(l)] != 0;
-      queue[queued] = (std::uint32_t(e0) + std::uint32_t(l)) | (in[l] ? 0u : kErase);
-      queued += (in[l] != 0) | held;
-    }
-    if (queued >= kLanes) {
+    const unsigned in = bits_of(dot(delta, delta) < load(reach2 + e0));
+    q.push(in | held_bits(live + e0), in, std::uint32_t(e0), ni + e0, nj + e0, nk + e0, delta);
+    if (q.n >= kLanes) {
       evaluate(kLanes);
-      queued -= kLanes;
-      for (int q = 0; q < queued; ++q) queue[q] = queue[kLanes + q];
+      q.pop_batch();
     }
   }
-  if (queued > 0) evaluate(queued);
+  if (q.n > 0) {
+    const int count = q.n;
+    q.fill_batch();
+    evaluate(count);
+  }
   tally.E_diss += E_diss;
   tally.W_coh += W_coh;
   tally.touching += touching;
