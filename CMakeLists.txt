@@ -16,6 +16,10 @@ option(COHPACK_WERROR "Treat warnings as errors" OFF)
 option(COHPACK_NATIVE "Compile for this machine's CPU (-march=native); results do not change" ON)
 
 add_compile_options(-Wall -Wextra)
+# The 8-lane Pack is passed by value only between functions of this project, built with the same
+# flags; GCC's note that its calling convention differs with and without AVX-512 (every build
+# without -march=native) is about mixing such builds, which never happens.
+add_compile_options(-Wno-psabi)
 # Value-safe code generation: no fused multiply-add contraction (it rounds once instead of twice,
 # so results would depend on the CPU and the flags), and sqrt without errno (one instruction
 # instead of an instruction, a test and a possible call). With these, -march=native gives the
