@@ -39,6 +39,10 @@ timeout="${COHPACK_SANITIZE_TIMEOUT:-900}"
 exclude="${COHPACK_SANITIZE_EXCLUDE:-}"
 
 san="-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer"
+# With the instrumentation, GCC 12 reports 'may be used uninitialized' inside libstdc++'s
+# std::function wherever a test uses std::regex (false positives in system headers: 10-40 per
+# build); the normal builds keep the warning and have none.
+quiet="-Wno-maybe-uninitialized"
 mkdir -p "$build"
 build_abs="$(cd "$build" && pwd)"
 logs="$build_abs/sanitizer-logs"
@@ -61,7 +65,7 @@ cmake -S . -B "$build" \
   -DCMAKE_CXX_COMPILER="$cxx" \
   -DCMAKE_BUILD_TYPE=Debug \
   -DCMAKE_CXX_FLAGS_DEBUG="-O1 -g" \
-  -DCMAKE_CXX_FLAGS="$san" \
+  -DCMAKE_CXX_FLAGS="$san $quiet" \
   -DCMAKE_EXE_LINKER_FLAGS="$san" \
   -DCMAKE_SHARED_LINKER_FLAGS="$san" \
   -DCOHPACK_BUILD_TESTS=ON \
