@@ -377,12 +377,6 @@ PairParamsT<Pack> wide_params(const PairParamsT<Pack>& wide_base, const Const* r
   p.c_gt = gather<6>(c + 5, idx);
   return p;
 }
-// Bit l set for each lane that is within reach or may hold a history to erase.
-inline unsigned lanes_to_apply(const PackMask& in, const std::uint8_t* live) {
-  unsigned m = 0;
-  for (int l = 0; l < kLanes; ++l) m |= unsigned((in[l] != 0) | (live[l] != 0)) << l;
-  return m;
-}
 // The near entries waiting to be evaluated, in list order: their entry (with kErase set when out
 // of reach: the history is to be erased), particles, list entry and the separation x_i - x_j the
 // reach test computed (the law gets the same numbers without gathering the positions again).
@@ -457,6 +451,7 @@ struct PairQueue {
     }
   }
 };
+// Bit l set for each lane l of m that is set / for each live flag that is (8 flags).
 inline unsigned bits_of(const PackMask& m) {
   unsigned b = 0;
   for (int l = 0; l < kLanes; ++l) b |= unsigned(m[l] != 0) << l;
@@ -588,8 +583,8 @@ COHPACK_FLATTEN void System::wall_forces_near(ThreadTally& tally) {
     const std::uint32_t* const ii = n_i + e0;
     const std::uint32_t* const hh = n_hist + e0;
     const Pack h = load(sign + e0) * (gather<1>(x, n_coord + e0) - load(position + e0));
-    const PackMask in = h < load(reach + e0);
-    unsigned todo = lanes_to_apply(in, live + e0);
+    const unsigned in = bits_of(h < load(reach + e0));
+    unsigned todo = in | held_bits(live + e0);  // within reach, or a history to erase
     if (todo == 0) continue;
     const Pack R_i = gather<1>(R, ii);
     const SpherePlaneT<Pack> g{{load(n_x + e0), load(n_y + e0), load(n_z + e0)}, h, R_i};
@@ -600,7 +595,7 @@ COHPACK_FLATTEN void System::wall_forces_near(ThreadTally& tally) {
       const int l = __builtin_ctz(todo);
       todo &= todo - 1;
       const std::uint32_t i = ii[l], hk = hh[l];
-      if (!in[l]) {
+      if (((in >> l) & 1u) == 0) {
         E_diss += spring[hk];
         xi[hk].setZero();
         spring[hk] = 0;
@@ -656,33 +651,41 @@ inline Pack sum_components(const Pack* q) {
   const Pack sz = __builtin_shuffle(t2, q[2], PackMask{0, 1, 2, 3, 4, 9, 12, 15});
   return (sx + sy) + sz;
 }
+// std::max per lane.
 inline Pack lane_max(const Pack& a, const Pack& b) {
   return a < b ? b : a;
-}  // std::max per lane
+}
 inline double max_of(const Pack& a, double m) {
   for (int l = 0; l < kLanes; ++l) m = std::max(m, a[l]);
   return m;
 }
-// v += (f / m + g) dt/2, w += t / I dt/2 for particles [b, e).
-void half_kick(State& s, std::size_t b, std::size_t e, const Vec3& g, double half) {
+// v += (f / m + g) dt/2, w += t / I dt/2: for particle i, and for the 8 particles from i (with
+// G = spread(g)), which returns their new velocities.
+void kick_one(State& s, std::size_t i, const Vec3& g, double half) {
+  s.v[i] += (s.f[i] * s.inv_m[i] + g) * half;
+  s.w[i] += s.t[i] * (s.inv_I[i] * half);
+}
+Spread kick_eight(State& s, std::size_t i, const Spread& G, double half) {
   const double* const f = s.f.data()->data();
   const double* const t = s.t.data()->data();
   double* const v = s.v.data()->data();
   double* const w = s.w.data()->data();
+  const Spread M = spread(load(&s.inv_m[i])), J = spread(load(&s.inv_I[i]) * half);
+  Spread v_new;
+  for (int q = 0; q < 3; ++q) {
+    const std::size_t o = 3 * i + std::size_t(q) * kLanes;
+    v_new.a[q] = load(v + o) + (load(f + o) * M.a[q] + G.a[q]) * half;
+    store(v + o, v_new.a[q]);
+    store(w + o, load(w + o) + load(t + o) * J.a[q]);
+  }
+  return v_new;
+}
+// The half kick of particles [b, e).
+void half_kick(State& s, std::size_t b, std::size_t e, const Vec3& g, double half) {
   const Spread G = spread(g);
   std::size_t i = b;
-  for (; i + kLanes <= e; i += kLanes) {
-    const Spread M = spread(load(&s.inv_m[i])), J = spread(load(&s.inv_I[i]) * half);
-    for (int q = 0; q < 3; ++q) {
-      const std::size_t o = 3 * i + std::size_t(q) * kLanes;
-      store(v + o, load(v + o) + (load(f + o) * M.a[q] + G.a[q]) * half);
-      store(w + o, load(w + o) + load(t + o) * J.a[q]);
-    }
-  }
-  for (; i < e; ++i) {
-    s.v[i] += (s.f[i] * s.inv_m[i] + g) * half;
-    s.w[i] += s.t[i] * (s.inv_I[i] * half);
-  }
+  for (; i + kLanes <= e; i += kLanes) kick_eight(s, i, G, half);
+  for (; i < e; ++i) kick_one(s, i, g, half);
 }
 // The step's first half: half_kick, forces and torques cleared, x += v dt for particles [b, e).
 // Returns the largest squared travel since x0 and since x_near (x0 may be null: not tracked).
@@ -691,8 +694,6 @@ std::pair<double, double> kick_drift(State& s, std::size_t b, std::size_t e, con
                                      const Vec3* x_near_v) {
   double* const f = s.f.data()->data();
   double* const t = s.t.data()->data();
-  double* const v = s.v.data()->data();
-  double* const w = s.w.data()->data();
   double* const x = s.x.data()->data();
   const double* const x0 = x0_v != nullptr ? x0_v->data() : x;
   const double* const x_near = x_near_v->data();
@@ -700,16 +701,13 @@ std::pair<double, double> kick_drift(State& s, std::size_t b, std::size_t e, con
   Pack travel{}, near_travel{};
   std::size_t i = b;
   for (; i + kLanes <= e; i += kLanes) {
-    const Spread M = spread(load(&s.inv_m[i])), J = spread(load(&s.inv_I[i]) * half);
+    const Spread v_new = kick_eight(s, i, G, half);
     Pack d0[3], dn[3];
     for (int q = 0; q < 3; ++q) {
       const std::size_t o = 3 * i + std::size_t(q) * kLanes;
-      const Pack vq = load(v + o) + (load(f + o) * M.a[q] + G.a[q]) * half;
-      store(v + o, vq);
-      store(w + o, load(w + o) + load(t + o) * J.a[q]);
       store(f + o, Pack{});
       store(t + o, Pack{});
-      const Pack xq = load(x + o) + vq * dt;
+      const Pack xq = load(x + o) + v_new.a[q] * dt;
       store(x + o, xq);
       d0[q] = xq - load(x0 + o);
       d0[q] *= d0[q];
@@ -721,8 +719,7 @@ std::pair<double, double> kick_drift(State& s, std::size_t b, std::size_t e, con
   }
   double travel2 = max_of(travel, 0.0), near_travel2 = max_of(near_travel, 0.0);
   for (; i < e; ++i) {
-    s.v[i] += (s.f[i] * s.inv_m[i] + g) * half;
-    s.w[i] += s.t[i] * (s.inv_I[i] * half);
+    kick_one(s, i, g, half);
     s.f[i].setZero();
     s.t[i].setZero();
     s.x[i] += s.v[i] * dt;
