@@ -16,6 +16,7 @@
 #include "sim/laws.hpp"
 #include "sim/material.hpp"
 #include "sim/rng.hpp"
+#include "tests/iron.hpp"
 
 using namespace cohpack;
 
@@ -69,18 +70,13 @@ bool same_bits(const Flat& a, const Flat& b) {
 
 template <class Model>
 void check_model(Rng& rng) {
-  Material iron;
-  iron.youngs_modulus = 2e11;
-  iron.poisson_ratio = 0.29;
-  iron.restitution = 0.75;
-  iron.friction = 0.42;
-  iron.rolling_friction = 2e-4;
+  const Material fe = iron();
   PairParams base;
-  base.Y_star = effective_youngs_modulus(iron, iron);
-  base.G_star = effective_shear_modulus(iron, iron);
-  base.beta = damping_beta(iron.restitution);
-  base.mu = iron.friction;
-  base.mu_r = iron.rolling_friction;
+  base.Y_star = effective_youngs_modulus(fe, fe);
+  base.G_star = effective_shear_modulus(fe, fe);
+  base.beta = damping_beta(fe.restitution);
+  base.mu = fe.friction;
+  base.mu_r = fe.rolling_friction;
   base.v_ch = 1.0;
   base.k_coh = 0.28;
   base.vdw = VdwParams{21.1e-20, 1e-10, 1e-6};

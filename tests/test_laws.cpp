@@ -10,23 +10,13 @@
 #include "sim/laws.hpp"
 #include "sim/material.hpp"
 #include "sim/rng.hpp"
+#include "tests/iron.hpp"
 
 using namespace cohpack;
 
 namespace {
 
 constexpr double pi = std::numbers::pi;
-
-Material iron() {
-  Material m;
-  m.density = 7870;
-  m.youngs_modulus = 2e11;
-  m.poisson_ratio = 0.29;
-  m.restitution = 0.75;
-  m.friction = 0.42;
-  m.rolling_friction = 2e-4;
-  return m;
-}
 
 // |a - b| <= tol |b|
 bool rel_close(double a, double b, double tol) {
@@ -374,10 +364,10 @@ void check_action_reaction(Rng& rng, int trials) {
     xi -= xi.dot(n) * n;
     const double dt = 1e-8;
 
-    const ContactResult a =
-        Model::evaluate(SphereSphere{n, r, R_i, R_j, 1.0 / r}, Kinematics{v_rel, w_i, w_j}, p, xi, dt);
-    const ContactResult b =
-        Model::evaluate(SphereSphere{-n, r, R_j, R_i, 1.0 / r}, Kinematics{-v_rel, w_j, w_i}, p, -xi, dt);
+    const ContactResult a = Model::evaluate(SphereSphere{n, r, R_i, R_j, 1.0 / r},
+                                            Kinematics{v_rel, w_i, w_j}, p, xi, dt);
+    const ContactResult b = Model::evaluate(SphereSphere{-n, r, R_j, R_i, 1.0 / r},
+                                            Kinematics{-v_rel, w_j, w_i}, p, -xi, dt);
     REQUIRE(a.touching);
     REQUIRE(b.touching);
     const double F = a.F_i.norm();
@@ -437,8 +427,8 @@ TEST_CASE("contact model composition details", "[laws]") {
   SECTION("apart within the vdW cut-off: only vdW, no history") {
     const double r = R_i + R_j + 3e-7;
     const ContactResult c = HertzAll::evaluate(
-        SphereSphere{n, r, R_i, R_j, 1.0 / r}, Kinematics{Vec3(0.1, 0, -0.1), Vec3(0, 100, 0), Vec3::Zero()},
-        p, Vec3(1e-9, 0, 0), 1e-8);
+        SphereSphere{n, r, R_i, R_j, 1.0 / r},
+        Kinematics{Vec3(0.1, 0, -0.1), Vec3(0, 100, 0), Vec3::Zero()}, p, Vec3(1e-9, 0, 0), 1e-8);
     CHECK(!c.touching);
     CHECK(c.xi == Vec3::Zero());
     CHECK(c.T_i == Vec3::Zero());
