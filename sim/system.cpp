@@ -148,9 +148,10 @@ void System::cache_pair_constants() {
 
 // Flattened (COHPACK_FLATTEN: GCC had left tangential_history and the cross products as calls,
 // a third of the pair time).
-template <class Model, class Sinks>
+template <class Model>
 COHPACK_FLATTEN void System::pair_forces_recording(std::size_t i_begin, std::size_t i_end,
-                                                   const Sinks& out, ThreadTally& tally) {
+                                                   std::size_t far, bool far_pass,
+                                                   const PairSinks& out, ThreadTally& tally) {
   const State& s = state_;
   const double dt = params_.dt;
   const double list_reach = nlist_.reach();
@@ -173,6 +174,7 @@ COHPACK_FLATTEN void System::pair_forces_recording(std::size_t i_begin, std::siz
     const double R_i = R[i];
     for (std::uint32_t k = start[i]; k < start[i + 1]; ++k) {
       const std::uint32_t j = jj[k];
+      if ((j >= far) != far_pass) continue;
       const Vec3 delta = x_i - x[j];
       const double r2 = delta.squaredNorm();
       const double reach = R_i + R[j] + list_reach;
@@ -193,10 +195,14 @@ COHPACK_FLATTEN void System::pair_forces_recording(std::size_t i_begin, std::siz
       const ContactResult c = Model::evaluate(g, kin, p, hist[k], dt, spring[k]);
       hist[k] = c.xi;
       spring[k] = c.E_t;
+      const std::size_t jd =
+          far_pass ? std::size_t(std::lower_bound(tally.far_rows.begin(), tally.far_rows.end(), j) -
+                                 tally.far_rows.begin())
+                   : j;
       f[i] += c.F_i;
-      out.f_j(j) -= c.F_i;
+      out.f_j[jd] -= c.F_i;
       t[i] += c.T_i;
-      out.t_j(j) += c.T_j;
+      out.t_j[jd] += c.T_j;
       E_diss += c.P_diss * dt;
       W_coh += c.P_coh * dt;
       if (c.touching) {
@@ -296,7 +302,8 @@ void System::NearWalls::pad() {
 }
 
 // Thread me's near lists, from the current positions: its pair range's list entries within
-// reach + near_skin, and its chunk's near-wall pairs within R + reach + near_skin. Any other entry
+// reach + near_skin (those with j in its far rows apart, j = ghost index, in list order too),
+// and its chunk's near-wall pairs within R + reach + near_skin. Any other entry
 // is out of reach now and stays so while no particle moves 0.45 near_skin (checked in step()).
 // Entries holding a history are kept too: their erasure, in list order, is the loops' job (so the
 // dissipation sums are the same whatever the near skin). The chunk's positions are kept for the
@@ -306,9 +313,10 @@ void System::build_near(int me) {
   ThreadTally& tally = tally_[std::size_t(me)];
   const double far = params_.near_skin;
   const double list_reach = nlist_.reach();
-  NearPairs& np = tally.near;
-  np.clear();
+  tally.near.clear();
+  tally.near_far.clear();
   const std::size_t pb = pair_split_[std::size_t(me)], pe = pair_split_[std::size_t(me) + 1];
+  const std::vector<std::uint32_t>& rows = tally.far_rows;
   for (std::size_t i = pb; i < pe; ++i)
     for (std::uint32_t k = nlist_.start[i]; k < nlist_.start[i + 1]; ++k) {
       const std::uint32_t j = nlist_.j[k];
@@ -316,14 +324,19 @@ void System::build_near(int me) {
       const double reach = s.R[i] + s.R[j] + list_reach;
       const bool history = has_history(nlist_.spring_energy[k], nlist_.xi[k]);
       if (history || r2 < (reach + far) * (reach + far)) {
+        const bool far_row = j >= pe;
+        NearPairs& np = far_row ? tally.near_far : tally.near;
         np.k.push_back(k);
         np.i.push_back(std::uint32_t(i));
-        np.j.push_back(j);
+        np.j.push_back(
+            far_row ? std::uint32_t(std::lower_bound(rows.begin(), rows.end(), j) - rows.begin())
+                    : j);
         np.reach2.push_back(reach * reach);
         np.live.push_back(history);
       }
     }
-  np.pad();
+  tally.near.pad();
+  tally.near_far.pad();
 
   const std::size_t b = chunk_begin(me), e = chunk_begin(me + 1);
   const double wall_reach = (params_.vdw && params_.wall_vdw) ? params_.vdw_params.cutoff : 0.0;
@@ -472,29 +485,30 @@ inline unsigned held_bits(const std::uint8_t* live) {
 // (evaluate_any, which evaluate() is for one pair), the results applied in list order, so the
 // sums are those of pair_forces_recording, bit for bit. (Evaluating every near entry instead spent
 // 40% of the lanes on pairs a few nanometres apart.)
-template <class Model, class Sinks>
-COHPACK_FLATTEN void System::pair_forces_near(const Sinks& out, ThreadTally& tally) {
+template <class Model>
+COHPACK_FLATTEN void System::pair_forces_near(NearPairs& list, const Partners& pj,
+                                              const PairSinks& out, ThreadTally& tally) {
   const State& s = state_;
   const double dt = params_.dt;
   // Raw pointers in locals: the live flags are bytes, which may alias anything, so through the
   // vectors every flag written made the compiler reload every array's address.
-  const std::uint32_t* const ni = tally.near.i.data();
-  const std::uint32_t* const nj = tally.near.j.data();
-  const std::uint32_t* const nk = tally.near.k.data();
-  const double* const reach2 = tally.near.reach2.data();
-  std::uint8_t* const live = tally.near.live.data();
-  const std::size_t n_near = tally.near.k.size();
+  const std::uint32_t* const ni = list.i.data();
+  const std::uint32_t* const nj = list.j.data();
+  const std::uint32_t* const nk = list.k.data();
+  const double* const reach2 = list.reach2.data();
+  std::uint8_t* const live = list.live.data();
+  const std::size_t n_near = list.k.size();
   const PairConst* const pair_const = pair_const_.data();
   const PairParamsT<Pack> base = run_wide<Pack>(base_);
-  const Sinks o = out;
   Vec3* const hist = nlist_.xi.data();
   double* const spring = nlist_.spring_energy.data();
   const Vec3* const x = s.x.data();
   const Vec3* const v = s.v.data();
   const Vec3* const w = s.w.data();
   const double* const R = s.R.data();
-  Vec3* const f = o.f;
-  Vec3* const t = o.t;
+  const Vec3 *const x_j = pj.x, *const v_j = pj.v, *const w_j = pj.w;
+  const double* const R_of_j = pj.R;
+  Vec3 *const f = out.f, *const t = out.t, *const f_j = out.f_j, *const t_j = out.t_j;
   double E_diss = 0, W_coh = 0, max_ratio = tally.max_overlap_ratio;
   std::size_t touching = 0;
   PairQueue q{};
@@ -504,9 +518,10 @@ COHPACK_FLATTEN void System::pair_forces_near(const Sinks& out, ThreadTally& tal
     const PackVec3 delta{load(q.dx), load(q.dy), load(q.dz)};
     const Pack r = root(dot(delta, delta));
     const Pack inv_r = 1.0 / r;
-    const Pack R_i = gather<1>(R, ii), R_j = gather<1>(R, jj);
+    const Pack R_i = gather<1>(R, ii), R_j = gather<1>(R_of_j, jj);
     const SphereSphereT<Pack> g{delta * inv_r, r, R_i, R_j, inv_r};
-    const KinematicsT<Pack> kin{gather3(v, ii) - gather3(v, jj), gather3(w, ii), gather3(w, jj)};
+    const KinematicsT<Pack> kin{gather3(v, ii) - gather3(v_j, jj), gather3(w, ii),
+                                gather3(w_j, jj)};
     const TouchingResult<Pack> c = Model::evaluate_any(
         g, kin, wide_params(base, pair_const, kk), gather3(hist, kk), dt, gather<1>(spring, kk));
     for (int l = 0; l < count; ++l) {
@@ -523,9 +538,9 @@ COHPACK_FLATTEN void System::pair_forces_near(const Sinks& out, ThreadTally& tal
       hist[k] = Vec3(c.xi.x[l], c.xi.y[l], c.xi.z[l]);
       spring[k] = c.E_t[l];
       f[i] += F;
-      o.f_j(j) -= F;
+      f_j[j] -= F;
       t[i] += Vec3(c.T_i.x[l], c.T_i.y[l], c.T_i.z[l]);
-      o.t_j(j) += Vec3(c.T_j.x[l], c.T_j.y[l], c.T_j.z[l]);
+      t_j[j] += Vec3(c.T_j.x[l], c.T_j.y[l], c.T_j.z[l]);
       E_diss += c.P_diss[l] * dt;
       W_coh += c.P_coh[l] * dt;
       const double d = c.d[l];
@@ -536,7 +551,7 @@ COHPACK_FLATTEN void System::pair_forces_near(const Sinks& out, ThreadTally& tal
     }
   };
   for (std::size_t e0 = 0; e0 < n_near; e0 += kLanes) {
-    const PackVec3 delta = gather3(x, ni + e0) - gather3(x, nj + e0);
+    const PackVec3 delta = gather3(x, ni + e0) - gather3(x_j, nj + e0);
     const unsigned in = bits_of(dot(delta, delta) < load(reach2 + e0));
     q.push(in | held_bits(live + e0), in, std::uint32_t(e0), ni + e0, nj + e0, nk + e0, delta);
     if (q.n >= kLanes) {
@@ -856,6 +871,29 @@ void System::split_pairs() {
         if (nlist_.j[e] >= far) rows.push_back(nlist_.j[e]);
     std::sort(rows.begin(), rows.end());
     rows.erase(std::unique(rows.begin(), rows.end()), rows.end());
+    ThreadTally& tally = tally_[m];
+    tally.ghost_x.resize(rows.size());
+    tally.ghost_v.resize(rows.size());
+    tally.ghost_w.resize(rows.size());
+    tally.ghost_R.resize(rows.size());
+    tally.f.resize(rows.size());
+    tally.t.resize(rows.size());
+    for (std::size_t g = 0; g < rows.size(); ++g) tally.ghost_R[g] = s.R[rows[g]];
+  }
+}
+
+void System::fill_ghosts(std::size_t b, std::size_t e) {
+  const State& s = state_;
+  for (int m = 0; m + 1 < threads_; ++m) {
+    ThreadTally& tally = tally_[std::size_t(m)];
+    const std::vector<std::uint32_t>& rows = tally.far_rows;
+    for (auto r = std::lower_bound(rows.begin(), rows.end(), std::uint32_t(b));
+         r != rows.end() && *r < e; ++r) {
+      const std::size_t g = std::size_t(r - rows.begin());
+      tally.ghost_x[g] = s.x[*r];
+      tally.ghost_v[g] = s.v[*r];
+      tally.ghost_w[g] = s.w[*r];
+    }
   }
 }
 
@@ -886,17 +924,13 @@ void System::force_phase(int me, bool rebuild_near) {
   const int T = threads_;
   ThreadTally& tally = tally_[std::size_t(me)];
   const std::size_t far = pair_split_[std::size_t(me) + 1];
-  if (far < N) {
-    tally.f.resize(N);
-    tally.t.resize(N);
-    for (const std::uint32_t r : tally.far_rows) {
-      tally.f[r].setZero();
-      tally.t[r].setZero();
-    }
-  }
-  const PairSinks<true> split{s.f.data(), s.t.data(), tally.f.data(), tally.t.data(),
-                              std::uint32_t(far)};
-  const PairSinks<false> direct{s.f.data(), s.t.data(), nullptr, nullptr, std::uint32_t(N)};
+  std::fill(tally.f.begin(), tally.f.end(), Vec3::Zero());
+  std::fill(tally.t.begin(), tally.t.end(), Vec3::Zero());
+  const PairSinks own{s.f.data(), s.t.data(), s.f.data(), s.t.data()};
+  const PairSinks ghost{s.f.data(), s.t.data(), tally.f.data(), tally.t.data()};
+  const Partners state_j{s.x.data(), s.v.data(), s.w.data(), s.R.data()};
+  const Partners ghost_j{tally.ghost_x.data(), tally.ghost_v.data(), tally.ghost_w.data(),
+                         tally.ghost_R.data()};
   tally.contacts.clear();
   tally.touching = 0;
   tally.max_overlap_ratio = 0;
@@ -908,16 +942,14 @@ void System::force_phase(int me, bool rebuild_near) {
   std::visit(
       [&](auto model) {
         using M = decltype(model);
-        const auto pairs = [&](const auto& out) {
-          if (record)
-            pair_forces_recording<M>(pb, pe, out, tally);
-          else
-            pair_forces_near<M>(out, tally);
-        };
-        if (far < N)
-          pairs(split);
-        else
-          pairs(direct);
+        // The far rows' entries after the others: the same order on recording steps.
+        if (record) {
+          pair_forces_recording<M>(pb, pe, far, false, own, tally);
+          if (far < N) pair_forces_recording<M>(pb, pe, far, true, ghost, tally);
+        } else {
+          pair_forces_near<M>(tally.near, state_j, own, tally);
+          if (far < N) pair_forces_near<M>(tally.near_far, ghost_j, ghost, tally);
+        }
       },
       pair_model_);
   if (T > 1) {
@@ -931,8 +963,8 @@ void System::force_phase(int me, bool rebuild_near) {
     const std::vector<std::uint32_t>& rows = other.far_rows;
     for (auto r = std::lower_bound(rows.begin(), rows.end(), std::uint32_t(b));
          r != rows.end() && *r < e; ++r) {
-      s.f[*r] += other.f[*r];
-      s.t[*r] += other.t[*r];
+      s.f[*r] += other.f[std::size_t(r - rows.begin())];
+      s.t[*r] += other.t[std::size_t(r - rows.begin())];
     }
   }
   std::visit(
@@ -970,6 +1002,7 @@ void System::compute_forces() {
   prepare_for_list();
   std::fill(state_.f.begin(), state_.f.end(), Vec3::Zero());
   std::fill(state_.t.begin(), state_.t.end(), Vec3::Zero());
+  fill_ghosts(0, state_.size());
   const int T = threads_;
 #pragma omp parallel num_threads(T) if (T > 1)
   {
@@ -1017,6 +1050,7 @@ void System::step() {
     // the other chunks' cache lines crossed between the cores twice a step.
     const auto [travel2, near_travel2] =
         kick_drift(s, b, e, g, half, dt, have_x0 ? x0.data() : nullptr, x_near);
+    fill_ghosts(b, e);
     tally_[std::size_t(me)].travel2 = travel2;
     tally_[std::size_t(me)].near_travel2 = near_travel2;
     if (T > 1) {
@@ -1033,6 +1067,7 @@ void System::step() {
       {
         rebuild_list();
         prepare_for_list();
+        fill_ghosts(0, s.size());
       }
     }
     const double near_limit = 0.45 * params_.near_skin;
@@ -1105,7 +1140,7 @@ static std::size_t bytes(const std::vector<T>& v) {
 NearStats System::near_stats() const {
   NearStats n;
   for (const ThreadTally& t : tally_) {
-    n.pairs += t.near.used;
+    n.pairs += t.near.used + t.near_far.used;
     n.walls += t.near_walls.used;
   }
   n.builds = near_builds_;
@@ -1134,7 +1169,8 @@ std::size_t System::memory_bytes() const {
        bytes(pair_split_);
   for (const ThreadTally& t : tally_) {
     b += bytes(t.f) + bytes(t.t) + bytes(t.far_rows) + bytes(t.contacts);
-    b += t.near.bytes() + t.near_walls.bytes();
+    b += bytes(t.ghost_x) + bytes(t.ghost_v) + bytes(t.ghost_w) + bytes(t.ghost_R);
+    b += t.near.bytes() + t.near_far.bytes() + t.near_walls.bytes();
   }
   return b;
 }

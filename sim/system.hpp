@@ -174,35 +174,33 @@ class System {
     void pad();
     std::size_t bytes() const;
   };
-  // Where a thread's pair loop sums forces and torques: its own rows (i in its pair range, and
-  // any j below `far`) straight into the state, rows from `far` on (the next threads' rows,
-  // which they write at the same time) into its buffer, added in after the pair phase.
-  // Split = false: the last thread's (or the only one's), all rows straight into the state.
-  template <bool Split>
+  // Where a pair loop finds the j side of its entries (index j) and sums its forces: the state
+  // for the thread's own rows; for its far rows (in later threads' ranges) the thread's ghost
+  // copies (index g), whose forces are added in after the pair phase. The ghosts are filled
+  // after each drift: reading the far rows' own lines, which the other core writes twice a step,
+  // made every line cross between the cores twice a step (a 2-thread step ran 20% faster with
+  // the far pairs left out altogether).
+  struct Partners {
+    const Vec3 *x, *v, *w;
+    const double* R;
+  };
   struct PairSinks {
-    Vec3 *f, *t;          // the state's forces and torques
-    Vec3 *f_far, *t_far;  // the thread's buffer
-    std::uint32_t far;    // first row of the next thread's pair range
-    Vec3& f_j(std::uint32_t j) const {
-      if constexpr (Split) return (j < far ? f : f_far)[j];
-      return f[j];
-    }
-    Vec3& t_j(std::uint32_t j) const {
-      if constexpr (Split) return (j < far ? t : t_far)[j];
-      return t[j];
-    }
+    Vec3 *f, *t;      // the i side: the state
+    Vec3 *f_j, *t_j;  // the j side: the state, or the ghosts' forces
   };
   // Per-thread accumulators, reduced in a fixed order so results do not depend on timing.
   struct ThreadTally {
-    std::vector<Vec3> f, t;  // pair forces and torques on rows of later threads' ranges
-    std::vector<std::uint32_t> far_rows;  // those rows (sorted), from the list
+    std::vector<std::uint32_t> far_rows;          // rows of later threads' ranges its entries reach
+    std::vector<Vec3> ghost_x, ghost_v, ghost_w;  // their positions and velocities, per step
+    std::vector<double> ghost_R;
+    std::vector<Vec3> f, t;  // pair forces and torques on them
     std::vector<ContactRecord> contacts;
     std::size_t touching = 0;
     double max_overlap_ratio = 0;
     double E_diss = 0, W_coh = 0;
-    double travel2 = 0;       // largest squared travel of this thread's chunk since the list build
-    double near_travel2 = 0;  // the same since the near build
-    NearPairs near;
+    double travel2 = 0;        // largest squared travel of this thread's chunk since the list build
+    double near_travel2 = 0;   // the same since the near build
+    NearPairs near, near_far;  // entries with j in its own rows / in its far rows (j = ghost)
     NearWalls near_walls;
   };
   // The per-pair part of PairParams, computed when the list is rebuilt (radii never change).
@@ -232,15 +230,19 @@ class System {
     int wall;
   };
   // Recording steps: one contact at a time over the whole list, with a ContactRecord each.
-  template <class Model, class Sinks>
-  void pair_forces_recording(std::size_t i_begin, std::size_t i_end, const Sinks& out,
-                             ThreadTally& tally);
+  // Rows [i_begin, i_end)'s entries with j below `far` (far_pass false) or from it on (true).
+  template <class Model>
+  void pair_forces_recording(std::size_t i_begin, std::size_t i_end, std::size_t far, bool far_pass,
+                             const PairSinks& out, ThreadTally& tally);
   template <class Model>
   void wall_forces_recording(std::size_t k_begin, std::size_t k_end, ThreadTally& tally);
   // Other steps: the near lists, kLanes contacts at a time (the same values and sums).
   void build_near(int me);
-  template <class Model, class Sinks>
-  void pair_forces_near(const Sinks& out, ThreadTally& tally);
+  template <class Model>
+  void pair_forces_near(NearPairs& list, const Partners& pj, const PairSinks& out,
+                        ThreadTally& tally);
+  // Copy the far rows in [b, e) into the ghosts of the threads that read them.
+  void fill_ghosts(std::size_t b, std::size_t e);
   template <class Model>
   void wall_forces_near(ThreadTally& tally);
   void find_near_walls();
