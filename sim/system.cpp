@@ -1080,7 +1080,7 @@ void System::step() {
     }
     force_phase(me, rebuild_near);
     const auto t3 = clock::now();
-    half_kick(s, b, e, g, half);
+    half_kick(s, chunk_begin(me), chunk_begin(me + 1), g, half);
     if (me == 0) t_drift += seconds(clock::now() - t3);
   }
   gather_tallies();

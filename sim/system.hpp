@@ -258,10 +258,10 @@ class System {
   void force_phase(int me, bool rebuild_near);
   void gather_tallies();
   // Thread k integrates, reduces and handles the walls of particles [chunk_begin(k),
-  // chunk_begin(k + 1)).
-  std::size_t chunk_begin(int k) const {
-    return state_.size() * std::size_t(k) / std::size_t(threads_);
-  }
+  // chunk_begin(k + 1)): its pair range, so that the rows it sums are the rows it integrates
+  // (with equal counts, the rows between the two boundaries had their lines cross between the
+  // cores every step).
+  std::size_t chunk_begin(int k) const { return pair_split_[std::size_t(k)]; }
 
   SolverParams params_;
   State state_;
