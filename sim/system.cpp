@@ -914,10 +914,11 @@ void System::prepare_for_list() {
 }
 
 // Thread me's part of a force evaluation, called inside a parallel region of threads_ threads:
-// its share of the pairs (its own rows straight into the state, the later threads' rows into its
-// buffer), a barrier, then for its chunk of particles the earlier threads' buffers in thread
-// order and the wall contacts. After it, the forces of chunk(me) are complete (the others'
-// chunks may not be yet).
+// its share of the pairs (its own rows straight into the state; then the entries reaching later
+// threads' rows, through its ghosts, their j side into its buffer), a barrier, then for its chunk
+// of particles the earlier threads' buffers in thread order and the wall contacts. After it, the
+// forces of chunk(me) are complete (the others' chunks may not be yet). The ghosts must hold the
+// current positions and velocities (fill_ghosts).
 void System::force_phase(int me, bool rebuild_near) {
   State& s = state_;
   const std::size_t N = s.size();
