@@ -195,10 +195,7 @@ COHPACK_FLATTEN void System::pair_forces_recording(std::size_t i_begin, std::siz
       const ContactResult c = Model::evaluate(g, kin, p, hist[k], dt, spring[k]);
       hist[k] = c.xi;
       spring[k] = c.E_t;
-      const std::size_t jd =
-          far_pass ? std::size_t(std::lower_bound(tally.far_rows.begin(), tally.far_rows.end(), j) -
-                                 tally.far_rows.begin())
-                   : j;
+      const std::size_t jd = far_pass ? ghost_of(tally, j) : j;
       f[i] += c.F_i;
       out.f_j[jd] -= c.F_i;
       t[i] += c.T_i;
@@ -316,7 +313,6 @@ void System::build_near(int me) {
   tally.near.clear();
   tally.near_far.clear();
   const std::size_t pb = pair_split_[std::size_t(me)], pe = pair_split_[std::size_t(me) + 1];
-  const std::vector<std::uint32_t>& rows = tally.far_rows;
   for (std::size_t i = pb; i < pe; ++i)
     for (std::uint32_t k = nlist_.start[i]; k < nlist_.start[i + 1]; ++k) {
       const std::uint32_t j = nlist_.j[k];
@@ -328,9 +324,7 @@ void System::build_near(int me) {
         NearPairs& np = far_row ? tally.near_far : tally.near;
         np.k.push_back(k);
         np.i.push_back(std::uint32_t(i));
-        np.j.push_back(
-            far_row ? std::uint32_t(std::lower_bound(rows.begin(), rows.end(), j) - rows.begin())
-                    : j);
+        np.j.push_back(far_row ? ghost_of(tally, j) : j);
         np.reach2.push_back(reach * reach);
         np.live.push_back(history);
       }
@@ -882,19 +876,28 @@ void System::split_pairs() {
   }
 }
 
-void System::fill_ghosts(std::size_t b, std::size_t e) {
-  const State& s = state_;
+std::uint32_t System::ghost_of(const ThreadTally& tally, std::uint32_t j) {
+  const std::vector<std::uint32_t>& rows = tally.far_rows;
+  return std::uint32_t(std::lower_bound(rows.begin(), rows.end(), j) - rows.begin());
+}
+
+template <class Visit>
+void System::for_far_rows_in(std::size_t b, std::size_t e, Visit visit) {
   for (int m = 0; m + 1 < threads_; ++m) {
     ThreadTally& tally = tally_[std::size_t(m)];
     const std::vector<std::uint32_t>& rows = tally.far_rows;
-    for (auto r = std::lower_bound(rows.begin(), rows.end(), std::uint32_t(b));
-         r != rows.end() && *r < e; ++r) {
-      const std::size_t g = std::size_t(r - rows.begin());
-      tally.ghost_x[g] = s.x[*r];
-      tally.ghost_v[g] = s.v[*r];
-      tally.ghost_w[g] = s.w[*r];
-    }
+    for (std::size_t g = ghost_of(tally, std::uint32_t(b)); g < rows.size() && rows[g] < e; ++g)
+      visit(tally, g, rows[g]);
   }
+}
+
+void System::fill_ghosts(std::size_t b, std::size_t e) {
+  const State& s = state_;
+  for_far_rows_in(b, e, [&](ThreadTally& tally, std::size_t g, std::uint32_t r) {
+    tally.ghost_x[g] = s.x[r];
+    tally.ghost_v[g] = s.v[r];
+    tally.ghost_w[g] = s.w[r];
+  });
 }
 
 // The list-derived data (thread split, near-wall list, pair constants) for the current list.
@@ -959,15 +962,11 @@ void System::force_phase(int me, bool rebuild_near) {
   const auto p1 = clock::now();
   if (me == 0) timers_.pairs += seconds(p1 - p0);
   const std::size_t b = chunk_begin(me), e = chunk_begin(me + 1);
-  for (int k = 0; k + 1 < T; ++k) {
-    const ThreadTally& other = tally_[std::size_t(k)];
-    const std::vector<std::uint32_t>& rows = other.far_rows;
-    for (auto r = std::lower_bound(rows.begin(), rows.end(), std::uint32_t(b));
-         r != rows.end() && *r < e; ++r) {
-      s.f[*r] += other.f[std::size_t(r - rows.begin())];
-      s.t[*r] += other.t[std::size_t(r - rows.begin())];
-    }
-  }
+  // The earlier threads' buffers in thread order.
+  for_far_rows_in(b, e, [&](const ThreadTally& other, std::size_t g, std::uint32_t r) {
+    s.f[r] += other.f[g];
+    s.t[r] += other.t[g];
+  });
   std::visit(
       [&](auto model) {
         using M = decltype(model);

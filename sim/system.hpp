@@ -243,6 +243,11 @@ class System {
                         ThreadTally& tally);
   // Copy the far rows in [b, e) into the ghosts of the threads that read them.
   void fill_ghosts(std::size_t b, std::size_t e);
+  // The ghost index of far row j in tally's far rows (or of the first one from j on).
+  static std::uint32_t ghost_of(const ThreadTally& tally, std::uint32_t j);
+  // visit(tally, g, row) for every far row of every thread (in thread order) in [b, e).
+  template <class Visit>
+  void for_far_rows_in(std::size_t b, std::size_t e, Visit visit);
   template <class Model>
   void wall_forces_near(ThreadTally& tally);
   void find_near_walls();
