@@ -10,6 +10,10 @@
 #include <cstdint>
 #include <cstring>
 
+#ifdef __AVX512F__
+#include <immintrin.h>
+#endif
+
 #include "sim/types.hpp"
 
 namespace cohpack {
@@ -97,10 +101,46 @@ inline Pack gather(const double* base, const std::uint32_t* idx) {
   for (int l = 0; l < kLanes; ++l) r[l] = base[std::size_t(Stride) * idx[l]];
   return r;
 }
+// Fields 0..Count-1 (Count <= 4) of the records of Stride doubles at base + Stride * idx[l]:
+// out[c][l] = base[Stride * idx[l] + c]. With AVX-512 one load per record and a 4x8 transpose
+// (4 + 4 shuffles for all fields) instead of a load and an insert per lane and field; it only
+// moves the bits. The loads are masked to the Count fields, so the last record of an array is
+// not read past.
+template <int Stride, int Count>
+inline void gather_fields(const double* base, const std::uint32_t* idx, Pack* out) {
+  static_assert(Count >= 1 && Count <= 4 && Count <= Stride);
+#ifdef __AVX512F__
+  using Quad = double __attribute__((vector_size(32)));
+  const auto row = [&](int l) {
+    return Quad(
+        _mm256_maskz_loadu_pd(__mmask8((1u << Count) - 1u), base + std::size_t(Stride) * idx[l]));
+  };
+  // Vector shuffles rather than the shuffle intrinsics: GCC 12 warns falsely about those
+  // (maybe-uninitialized, once per use).
+  const auto pair = [&](int l) {  // records l and l + 4 in the two halves
+    return __builtin_shufflevector(row(l), row(l + 4), 0, 1, 2, 3, 4, 5, 6, 7);
+  };
+  const Pack r0 = pair(0), r1 = pair(1), r2 = pair(2), r3 = pair(3);
+  // t0 = (a0.0 a1.0 a0.2 a1.2 | a4.0 a5.0 a4.2 a5.2), t1 the same with fields 1 and 3, t2 and t3
+  // the same of records 2, 3, 6, 7.
+  const Pack t0 = __builtin_shufflevector(r0, r1, 0, 8, 2, 10, 4, 12, 6, 14);
+  const Pack t1 = __builtin_shufflevector(r0, r1, 1, 9, 3, 11, 5, 13, 7, 15);
+  const Pack t2 = __builtin_shufflevector(r2, r3, 0, 8, 2, 10, 4, 12, 6, 14);
+  const Pack t3 = __builtin_shufflevector(r2, r3, 1, 9, 3, 11, 5, 13, 7, 15);
+  const Pack f[4] = {__builtin_shufflevector(t0, t2, 0, 1, 8, 9, 4, 5, 12, 13),
+                     __builtin_shufflevector(t1, t3, 0, 1, 8, 9, 4, 5, 12, 13),
+                     __builtin_shufflevector(t0, t2, 2, 3, 10, 11, 6, 7, 14, 15),
+                     __builtin_shufflevector(t1, t3, 2, 3, 10, 11, 6, 7, 14, 15)};
+  for (int c = 0; c < Count; ++c) out[c] = f[c];
+#else
+  for (int c = 0; c < Count; ++c) out[c] = gather<Stride>(base + c, idx);
+#endif
+}
 // Lane l gets a[idx[l]] of an array of Vec3.
 inline PackVec3 gather3(const Vec3* a, const std::uint32_t* idx) {
-  const double* base = a->data();
-  return {gather<3>(base, idx), gather<3>(base + 1, idx), gather<3>(base + 2, idx)};
+  Pack f[3];
+  gather_fields<3, 3>(a->data(), idx, f);
+  return {f[0], f[1], f[2]};
 }
 
 // The vector type that goes with a number type.

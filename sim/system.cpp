@@ -376,12 +376,15 @@ PairParamsT<Pack> wide_params(const PairParamsT<Pack>& wide_base, const Const* r
   static_assert(sizeof(Const) == 6 * sizeof(double));
   const double* c = &rec->R_star;
   PairParamsT<Pack> p = wide_base;
-  p.R_star = gather<6>(c + 0, idx);
-  p.m_star = gather<6>(c + 1, idx);
-  p.k_hooke = gather<6>(c + 2, idx);
-  p.g_hooke = gather<6>(c + 3, idx);
-  p.c_gn = gather<6>(c + 4, idx);
-  p.c_gt = gather<6>(c + 5, idx);
+  Pack f[6];
+  gather_fields<6, 4>(c, idx, f);
+  gather_fields<6, 2>(c + 4, idx, f + 4);
+  p.R_star = f[0];
+  p.m_star = f[1];
+  p.k_hooke = f[2];
+  p.g_hooke = f[3];
+  p.c_gn = f[4];
+  p.c_gt = f[5];
   return p;
 }
 // The near entries waiting to be evaluated, in list order: their entry (with kErase set when out

@@ -5,11 +5,15 @@
 // pass pairs that do not touch through the lanes (evaluate_any: vdW across a gap, history
 // erased): those lanes must equal evaluate(), for spheres and for walls. tests/test_system.cpp
 // compares whole runs.
+#include <sys/mman.h>
+#include <unistd.h>
 #include <catch2/catch.hpp>
 
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <utility>
+#include <vector>
 
 #include "sim/contact_model.hpp"
 #include "sim/lanes.hpp"
@@ -213,4 +217,57 @@ TEST_CASE("lanes: kLanes contacts at once equal one contact at a time, bit for b
           "[laws][lanes]") {
   Rng rng(17);
   check_all(rng, std::make_integer_sequence<int, 16>{});
+}
+
+// The gathers move bits only: lane l of field c is record idx[l]'s field c, for records anywhere
+// in the array, with repeated indices. The records are copied to the end of a page followed by an
+// inaccessible one, so a gather of the last record that read past its fields would crash.
+template <int Stride, int Count>
+void check_gather_fields(const std::vector<double>& records, const std::uint32_t* idx) {
+  const std::size_t page = std::size_t(sysconf(_SC_PAGESIZE));
+  const std::size_t bytes = records.size() * sizeof(double);
+  REQUIRE(bytes <= page);
+  void* map = mmap(nullptr, 2 * page, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+  REQUIRE(map != MAP_FAILED);
+  char* const guard = static_cast<char*>(map) + page;
+  REQUIRE(mprotect(guard, page, PROT_NONE) == 0);
+  double* const a = reinterpret_cast<double*>(guard - bytes);
+  std::memcpy(a, records.data(), bytes);
+  Pack got[Count];
+  gather_fields<Stride, Count>(a, idx, got);
+  for (int c = 0; c < Count; ++c)
+    for (int l = 0; l < kLanes; ++l) {
+      INFO("stride " << Stride << " count " << Count << " field " << c << " lane " << l);
+      CHECK(std::memcmp(&got[c][l], &a[std::size_t(Stride) * idx[l] + c], sizeof(double)) == 0);
+    }
+  munmap(map, 2 * page);
+}
+
+TEST_CASE("lanes: gathered fields are the records' fields, bit for bit", "[lanes]") {
+  constexpr std::uint32_t kRecords = 11;
+  Rng rng(5);
+  std::vector<double> a(6 * kRecords);
+  for (double& x : a) x = rng.uniform(-1.0, 1.0);
+  a[7] = -0.0;
+  a[8] = std::numeric_limits<double>::infinity();
+  const auto part = [&](std::size_t from, std::size_t to) {
+    return std::vector<double>(a.begin() + std::ptrdiff_t(from), a.begin() + std::ptrdiff_t(to));
+  };
+  // Each set has the last record (10): in the array of Vec3, the records of 6 (fields 0-3, and
+  // fields 4-5 read from the fifth double on, the layout of wide_params) and plain doubles.
+  const std::uint32_t idx[2][kLanes] = {{10, 0, 3, 3, 9, 1, 5, 10}, {2, 4, 6, 8, 7, 10, 0, 1}};
+  for (const auto* id : idx) {
+    check_gather_fields<3, 3>(part(0, 3 * kRecords), id);
+    check_gather_fields<6, 4>(part(0, 6 * kRecords - 2), id);
+    check_gather_fields<6, 2>(part(4, 6 * kRecords), id);
+    check_gather_fields<1, 1>(part(0, kRecords), id);
+  }
+  const std::vector<Vec3> v = {Vec3(1, 2, 3), Vec3(4, 5, 6), Vec3(7, 8, 9)};
+  const std::uint32_t idv[kLanes] = {2, 1, 0, 2, 2, 0, 1, 1};
+  const PackVec3 g = gather3(v.data(), idv);
+  for (int l = 0; l < kLanes; ++l) {
+    CHECK(g.x[l] == v[idv[l]].x());
+    CHECK(g.y[l] == v[idv[l]].y());
+    CHECK(g.z[l] == v[idv[l]].z());
+  }
 }
