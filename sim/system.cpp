@@ -461,18 +461,33 @@ struct PairQueue {
     }
   }
 };
-// Bit l set for each lane l of m that is set / for each live flag that is (8 flags).
-inline unsigned bits_of(const PackMask& m) {
-  unsigned b = 0;
-  for (int l = 0; l < kLanes; ++l) b |= unsigned(m[l] != 0) << l;
-  return b;
+// Bit l set for each lane l with a[l] < b[l] / for each live flag that is set (8 flags). With
+// AVX-512 one compare into a mask register each (GCC turned the portable loops into a compare, a
+// mask-to-vector move and a test per lane: 4-5% of the pair loop's samples).
+inline unsigned less_bits(const Pack& a, const Pack& b) {
+#ifdef __AVX512F__
+  __m512d va, vb;
+  std::memcpy(&va, &a, sizeof va);
+  std::memcpy(&vb, &b, sizeof vb);
+  return _mm512_cmp_pd_mask(va, vb, _CMP_LT_OQ);  // ordered: false for NaN, as a < b
+#else
+  const PackMask m = a < b;
+  unsigned bits = 0;
+  for (int l = 0; l < kLanes; ++l) bits |= unsigned(m[l] != 0) << l;
+  return bits;
+#endif
 }
 inline unsigned held_bits(const std::uint8_t* live) {
   std::uint64_t v;
   std::memcpy(&v, live, sizeof v);
+#if defined(__AVX512BW__) && defined(__AVX512VL__)
+  const __m128i bytes = _mm_cvtsi64_si128(std::int64_t(v));
+  return _mm_test_epi8_mask(bytes, bytes) & 0xffu;
+#else
   unsigned b = 0;
   for (int l = 0; l < kLanes; ++l) b |= unsigned(((v >> (8 * l)) & 0xffu) != 0) << l;
   return b;
+#endif
 }
 }  // namespace
 
@@ -549,7 +564,7 @@ COHPACK_FLATTEN void System::pair_forces_near(NearPairs& list, const Partners& p
   };
   for (std::size_t e0 = 0; e0 < n_near; e0 += kLanes) {
     const PackVec3 delta = gather3(x, ni + e0) - gather3(x_j, nj + e0);
-    const unsigned in = bits_of(dot(delta, delta) < load(reach2 + e0));
+    const unsigned in = less_bits(dot(delta, delta), load(reach2 + e0));
     q.push(in | held_bits(live + e0), in, std::uint32_t(e0), ni + e0, nj + e0, nk + e0, delta);
     if (q.n >= kLanes) {
       evaluate(kLanes);
@@ -595,7 +610,7 @@ COHPACK_FLATTEN void System::wall_forces_near(ThreadTally& tally) {
     const std::uint32_t* const ii = n_i + e0;
     const std::uint32_t* const hh = n_hist + e0;
     const Pack h = load(sign + e0) * (gather<1>(x, n_coord + e0) - load(position + e0));
-    const unsigned in = bits_of(h < load(reach + e0));
+    const unsigned in = less_bits(h, load(reach + e0));
     unsigned todo = in | held_bits(live + e0);  // within reach, or a history to erase
     if (todo == 0) continue;
     const Pack R_i = gather<1>(R, ii);
