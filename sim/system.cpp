@@ -5,11 +5,12 @@
 #include <cmath>
 #include <cstring>
 #include <stdexcept>
+#include <thread>
 
 #ifdef _OPENMP
 #include <omp.h>
 #endif
-#ifdef __AVX512VL__
+#if defined(__x86_64__) || defined(__i386__)
 #include <immintrin.h>
 #endif
 
@@ -934,10 +935,24 @@ void System::prepare_for_list() {
   }
 }
 
+namespace {
+// Spin until counter >= value (acquire: what its thread wrote before storing it is visible), with
+// a pause per test and a yield now and then (a thread waited for may have lost its vCPU).
+void wait_until_reached(const std::atomic<std::uint64_t>& counter, std::uint64_t value) {
+  for (unsigned spins = 1; counter.load(std::memory_order_acquire) < value; ++spins) {
+#if defined(__x86_64__) || defined(__i386__)
+    _mm_pause();
+#endif
+    if (spins % 4096 == 0) std::this_thread::yield();
+  }
+}
+}  // namespace
+
 // Thread me's part of a force evaluation, called inside a parallel region of threads_ threads:
 // its share of the pairs (its own rows straight into the state; then the entries reaching later
-// threads' rows, through its ghosts, their j side into its buffer), a barrier, then for its chunk
-// of particles the earlier threads' buffers in thread order and the wall contacts. After it, the
+// threads' rows, through its ghosts, their j side into its buffer), a wait for the earlier
+// threads' pairs, then for its chunk of particles their buffers in thread order and the wall
+// contacts. After it, the
 // forces of chunk(me) are complete (the others' chunks may not be yet). The ghosts must hold the
 // current positions and velocities (fill_ghosts).
 void System::force_phase(int me, bool rebuild_near) {
@@ -975,7 +990,12 @@ void System::force_phase(int me, bool rebuild_near) {
       },
       pair_model_);
   if (T > 1) {
-#pragma omp barrier
+    // Only the earlier threads' buffers are read next (a thread's pairs reach its own and later
+    // rows only), so a thread waits for those, not for all: thread 0 goes straight on to its
+    // walls and kick (a barrier here had made it wait out the other thread's pairs too).
+    const std::uint64_t phase = force_phases_;
+    tally.pairs_done.done.store(phase, std::memory_order_release);
+    for (int k = 0; k < me; ++k) wait_until_reached(tally_[std::size_t(k)].pairs_done.done, phase);
   }
   const auto p1 = clock::now();
   if (me == 0) timers_.pairs += seconds(p1 - p0);
@@ -1022,6 +1042,7 @@ void System::compute_forces() {
   std::fill(state_.t.begin(), state_.t.end(), Vec3::Zero());
   fill_ghosts(0, state_.size());
   const int T = threads_;
+  ++force_phases_;
 #pragma omp parallel num_threads(T) if (T > 1)
   {
 #ifdef _OPENMP
@@ -1051,6 +1072,7 @@ void System::step() {
   const auto t0 = clock::now();
   double t_drift = 0, t_list = 0;
   bool rebuilt_near = false;
+  ++force_phases_;
 #pragma omp parallel num_threads(T) if (T > 1)
   {
 #ifdef _OPENMP

@@ -1,6 +1,7 @@
 #pragma once
 // The solver: state, neighbour list, walls, the chosen contact models and one time step.
 #include <array>
+#include <atomic>
 #include <cstdint>
 #include <vector>
 
@@ -202,6 +203,18 @@ class System {
     double near_travel2 = 0;   // the same since the near build
     NearPairs near, near_far;  // entries with j in its own rows / in its far rows (j = ghost)
     NearWalls near_walls;
+    // The number of the last force phase whose pairs this thread has finished, on a cache line
+    // of its own (later threads wait on it). Copies take the value (a copy's phase count is the
+    // original's).
+    struct alignas(64) PhaseCounter {
+      std::atomic<std::uint64_t> done{0};
+      PhaseCounter() = default;
+      PhaseCounter(const PhaseCounter& o) : done(o.done.load(std::memory_order_relaxed)) {}
+      PhaseCounter& operator=(const PhaseCounter& o) {
+        done.store(o.done.load(std::memory_order_relaxed), std::memory_order_relaxed);
+        return *this;
+      }
+    } pairs_done;
   };
   // The per-pair part of PairParams, computed when the list is rebuilt (radii never change).
   struct PairConst {
@@ -293,6 +306,7 @@ class System {
   std::vector<ThreadTally> tally_;
   std::vector<std::size_t> pair_split_;  // thread k takes i in [split[k], split[k+1])
   std::int64_t split_build_ = -1;        // list build the split was made for
+  std::uint64_t force_phases_ = 0;       // force evaluations begun (ThreadTally::pairs_done)
 };
 
 }  // namespace cohpack
