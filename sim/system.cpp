@@ -556,11 +556,20 @@ COHPACK_FLATTEN void System::pair_forces_near(NearPairs& list, const Partners& p
       t_j[j] += Vec3(c.T_j.x[l], c.T_j.y[l], c.T_j.z[l]);
       E_diss += c.P_diss[l] * dt;
       W_coh += c.P_coh[l] * dt;
-      const double d = c.d[l];
-      live[e] = d > 0.0;
-      touching += d > 0.0;
-      const double R_min = std::min(R_i[l], R_j[l]);
-      if (d > max_ratio * R_min * (1.0 - 1e-12)) max_ratio = std::max(max_ratio, d / R_min);
+      live[e] = c.d[l] > 0.0;
+    }
+    // The contact count and the deepest overlap ratio for all lanes at once: a lane that fails
+    // the test against the ratio before the batch fails it against every later value, so only the
+    // (rare) lanes that pass are taken one by one, in lane order, as the loop above had done.
+    unsigned held = 0;
+    for (int l = 0; l < count; ++l) held |= unsigned((q.e[l] & PairQueue::kErase) == 0) << l;
+    touching += std::size_t(__builtin_popcount(less_bits(Pack{}, c.d) & held));
+    const Pack R_min = choose(R_j < R_i, R_j, R_i);  // std::min
+    for (unsigned deeper = less_bits(max_ratio * R_min * (1.0 - 1e-12), c.d) & held; deeper != 0;
+         deeper &= deeper - 1) {
+      const int l = __builtin_ctz(deeper);
+      const double d = c.d[l], R_l = R_min[l];
+      if (d > max_ratio * R_l * (1.0 - 1e-12)) max_ratio = std::max(max_ratio, d / R_l);
     }
   };
   for (std::size_t e0 = 0; e0 < n_near; e0 += kLanes) {

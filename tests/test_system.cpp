@@ -498,10 +498,15 @@ TEST_CASE("restored snapshots and recorded steps continue bit-identically (1 and
     recorded.set_record_contacts(true);
     std::unique_ptr<System> b;  // restored from a's snapshot, stepped beside a
     int b_steps = 0;
-    long restores = 0, reordered = 0, mismatches = 0;
+    long restores = 0, reordered = 0, mismatches = 0, tally_mismatches = 0, touching_steps = 0;
     for (int k = 1; k <= 8000; ++k) {
       a.step();
       recorded.step();
+      // The batched loop's contact count and deepest overlap against the one-contact loop's.
+      if (a.touching_count() != recorded.touching_count() ||
+          a.max_overlap_ratio() != recorded.max_overlap_ratio())
+        ++tally_mismatches;
+      touching_steps += recorded.touching_count() > 0;
       if (b) {
         b->step();
         if (++b_steps == 200) {
@@ -523,6 +528,8 @@ TEST_CASE("restored snapshots and recorded steps continue bit-identically (1 and
     CHECK(same(a.state(), recorded.state()));
     CHECK(a.energies().dissipated == recorded.energies().dissipated);
     CHECK(recorded.contacts().size() > 30);
+    CHECK(tally_mismatches == 0);
+    CHECK(touching_steps > 4000);
     INFO("restores " << restores << ", re-ordered by the fresh System " << reordered);
     CHECK(mismatches == 0);
     if (threads == 2) CHECK(reordered >= 2);
