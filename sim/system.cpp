@@ -645,9 +645,14 @@ COHPACK_FLATTEN void System::wall_forces_near(ThreadTally& tally) {
       t[i] += Vec3(c.T_i.x[l], c.T_i.y[l], c.T_i.z[l]);
       E_diss += c.P_diss[l] * dt;
       W_coh += c.P_coh[l] * dt;
+      live[e0 + std::size_t(l)] = c.d[l] > 0.0;
+    }
+    // As in pair_forces_near: all lanes at once, the rare deeper ones one by one in lane order.
+    touching += std::size_t(__builtin_popcount(less_bits(Pack{}, c.d) & in));
+    for (unsigned deeper = less_bits(max_ratio * R_i * (1.0 - 1e-12), c.d) & in; deeper != 0;
+         deeper &= deeper - 1) {
+      const int l = __builtin_ctz(deeper);
       const double d = c.d[l];
-      live[e0 + std::size_t(l)] = d > 0.0;
-      touching += d > 0.0;
       if (d > max_ratio * R_i[l] * (1.0 - 1e-12)) max_ratio = std::max(max_ratio, d / R_i[l]);
     }
   }
