@@ -103,8 +103,8 @@ double gauss_kronrod_adaptive(const F& f, double a, double b, double tol, int de
 // Calls f(i, j) for every unordered pair of the listed particles closer than cutoff (i, j are
 // particle indices; each pair once). Uniform cells of width >= cutoff.
 template <class F>
-void for_each_pair_within(const std::vector<Vec3>& x, const std::vector<std::size_t>& idx,
-                          double cutoff, const F& f) {
+void for_each_pair_within(const Vec3Array& x, const std::vector<std::size_t>& idx, double cutoff,
+                          const F& f) {
   const std::size_t n = idx.size();
   if (n < 2 || !(cutoff > 0)) return;
   Vec3 lo = x[idx[0]], hi = x[idx[0]];

@@ -33,8 +33,8 @@ class Writer {
     static_assert(std::is_trivially_copyable_v<T>);
     buf_.append(reinterpret_cast<const char*>(&v), sizeof v);
   }
-  template <class T>
-  void vec(const std::vector<T>& v) {
+  template <class T, class A>
+  void vec(const std::vector<T, A>& v) {
     pod(std::uint64_t(v.size()));
     if constexpr (std::is_same_v<T, Vec3>) {
       for (const Vec3& x : v) pod(std::array<double, 3>{x.x(), x.y(), x.z()});
@@ -69,12 +69,12 @@ class Reader {
     pos_ += sizeof v;
     return v;
   }
-  template <class T>
-  std::vector<T> vec(const char* name) {
+  template <class T, class Vector = std::vector<T>>
+  Vector vec(const char* name) {
     const auto n = pod<std::uint64_t>();
     const std::size_t each = std::is_same_v<T, Vec3> ? 3 * sizeof(double) : sizeof(T);
     if (n > (end_ - pos_) / each) fail(std::string("array ") + name + " runs past the end");
-    std::vector<T> v(n);
+    Vector v(n);
     if constexpr (std::is_same_v<T, Vec3>) {
       for (Vec3& x : v) {
         const auto a = pod<std::array<double, 3>>();
@@ -126,11 +126,11 @@ State read_state(Reader& r) {
   s.m = r.vec<double>("m");
   s.inv_m = r.vec<double>("inv_m");
   s.inv_I = r.vec<double>("inv_I");
-  s.x = r.vec<Vec3>("x");
-  s.v = r.vec<Vec3>("v");
-  s.w = r.vec<Vec3>("w");
-  s.f = r.vec<Vec3>("f");
-  s.t = r.vec<Vec3>("t");
+  s.x = r.vec<Vec3, Vec3Array>("x");
+  s.v = r.vec<Vec3, Vec3Array>("v");
+  s.w = r.vec<Vec3, Vec3Array>("w");
+  s.f = r.vec<Vec3, Vec3Array>("f");
+  s.t = r.vec<Vec3, Vec3Array>("t");
   return s;
 }
 
@@ -235,7 +235,7 @@ Checkpoint read_checkpoint(const std::filesystem::path& file) {
   s.list_j = b.vec<std::uint32_t>("list_j");
   s.list_xi = b.vec<Vec3>("list_xi");
   s.list_energy = b.vec<double>("list_energy");
-  s.x_at_build = b.vec<Vec3>("x_at_build");
+  s.x_at_build = b.vec<Vec3, Vec3Array>("x_at_build");
   s.list_builds = b.pod<std::int64_t>();
   s.wall_xi = b.vec<Vec3>("wall_xi");
   s.wall_energy = b.vec<double>("wall_energy");

@@ -37,9 +37,9 @@ class NeighbourList {
   double reach() const { return reach_; }
   std::size_t memory_bytes() const;
   // Positions at the last build (the rebuild test measures travel from them) [m].
-  const std::vector<Vec3>& positions_at_build() const { return x_at_build_; }
+  const Vec3Array& positions_at_build() const { return x_at_build_; }
   // Put back a list saved in a checkpoint (start, j, xi and spring_energy set by the caller).
-  void restore(std::vector<Vec3> x_at_build, std::int64_t builds) {
+  void restore(Vec3Array x_at_build, std::int64_t builds) {
     x_at_build_ = std::move(x_at_build);
     builds_ = builds;
   }
@@ -52,7 +52,7 @@ class NeighbourList {
  private:
   double reach_ = 0, skin_ = 0;
   std::int64_t builds_ = 0;
-  std::vector<Vec3> x_at_build_;
+  Vec3Array x_at_build_;
   std::vector<std::uint32_t> cell_start_, cell_items_;
 };
 

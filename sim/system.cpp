@@ -847,7 +847,7 @@ void System::sort_particles() {
 void System::find_near_walls() {
   const State& s = state_;
   // From the positions at the build (not the current ones), so a restored System picks the same.
-  const std::vector<Vec3>& x = nlist_.positions_at_build();
+  const Vec3Array& x = nlist_.positions_at_build();
   const double reach = (params_.vdw && params_.wall_vdw) ? params_.vdw_params.cutoff : 0.0;
   near_wall_.clear();
   for (std::size_t i = 0; i < s.size(); ++i)
@@ -872,7 +872,7 @@ void System::split_pairs() {
   pair_split_.assign(T + 1, N);
   pair_split_[0] = 0;
   if (T == 1) return;
-  const std::vector<Vec3>& x = nlist_.positions_at_build();
+  const Vec3Array& x = nlist_.positions_at_build();
   const double list_reach = nlist_.reach();
   std::vector<double> done(N);  // weight of rows 0..i
   double total = 0;
@@ -888,6 +888,10 @@ void System::split_pairs() {
   std::size_t k = 1;
   for (std::size_t i = 0; i < N && k < T; ++i)
     if (done[i] >= total * double(k) / double(T)) pair_split_[k++] = i + 1;
+  // On a multiple of 8 rows: with the state's arrays on cache-line boundaries, no line holds
+  // rows of two threads (8 rows of Vec3 are 3 lines, of double 1).
+  for (std::size_t m = 1; m < T; ++m)
+    pair_split_[m] = std::min(N, std::max(pair_split_[m - 1], (pair_split_[m] + 4) / 8 * 8));
   // Each thread's list rows from the next thread's range on (its buffered rows).
   for (std::size_t m = 0; m < T; ++m) {
     std::vector<std::uint32_t>& rows = tally_[m].far_rows;
@@ -1097,7 +1101,7 @@ void System::step() {
     const std::size_t b = chunk_begin(me), e = chunk_begin(me + 1);
     // The drift also finds the largest travel since the last list build (max is exact, so the
     // decision does not depend on the thread count).
-    const std::vector<Vec3>& x0 = nlist_.positions_at_build();
+    const Vec3Array& x0 = nlist_.positions_at_build();
     const bool have_x0 = x0.size() == s.size();
     const Vec3* const x_near = x_at_near_.data();
     // The forces are cleared here, each thread its own chunk: when thread 0 cleared them all,
@@ -1186,8 +1190,8 @@ Energies System::energies() const {
   return e;
 }
 
-template <class T>
-static std::size_t bytes(const std::vector<T>& v) {
+template <class T, class A>
+static std::size_t bytes(const std::vector<T, A>& v) {
   return v.capacity() * sizeof(T);
 }
 

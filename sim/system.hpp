@@ -93,7 +93,7 @@ struct SystemSnapshot {
   std::vector<std::uint32_t> list_start, list_j;
   std::vector<Vec3> list_xi;        // tangential history per list entry [m]
   std::vector<double> list_energy;  // tangential spring energy per list entry [J]
-  std::vector<Vec3> x_at_build;     // positions at the last list build [m]
+  Vec3Array x_at_build;             // positions at the last list build [m]
   std::int64_t list_builds = 0;
   std::vector<Vec3> wall_xi;        // 6 per particle [m]
   std::vector<double> wall_energy;  // 6 per particle [J]

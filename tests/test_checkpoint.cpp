@@ -76,7 +76,8 @@ class StopAt : public RunObserver {
   std::atomic<bool>& flag_;
 };
 
-bool same_bits(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
+template <class A, class B>
+bool same_bits(const std::vector<Vec3, A>& a, const std::vector<Vec3, B>& b) {
   return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(Vec3)) == 0;
 }
 

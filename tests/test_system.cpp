@@ -700,3 +700,24 @@ TEST_CASE("insertion: placement, porosity, seeds, a too-full box", "[system]") {
   // Thinner than a particle.
   CHECK_THROWS_AS(insert_random(radii, Box{1e-4, 1e-3, 1e-3}, 7870, rng), InsertionError);
 }
+
+// The threads' chunk boundaries are multiples of 8 rows, so no cache line holds two threads'
+// rows only if each array starts on a line (LineAligned), also after a System sorted and copied
+// the state and after appends grew it.
+TEST_CASE("the state's Vec3 arrays start on cache lines", "[system]") {
+  SolverParams p = sticky_gas_params();
+  p.threads = 2;
+  State init = random_gas(particles(301, Distribution::Uniform, 40e-6, 10e-6), p.box, 0.3, 6);
+  init.add(999, Vec3(1e-4, 1e-4, 1e-4), 40e-6, 7800);
+  const auto on_line = [](const auto& a) {
+    return reinterpret_cast<std::uintptr_t>(a.data()) % 64 == 0;
+  };
+  const System sys(p, init);
+  for (const State* s : {static_cast<const State*>(&init), &sys.state()}) {
+    CHECK(on_line(s->x));
+    CHECK(on_line(s->v));
+    CHECK(on_line(s->w));
+    CHECK(on_line(s->f));
+    CHECK(on_line(s->t));
+  }
+}
