@@ -103,9 +103,9 @@ inline Pack gather(const double* base, const std::uint32_t* idx) {
 }
 // Fields 0..Count-1 (Count <= 4) of the records of Stride doubles at base + Stride * idx[l]:
 // out[c][l] = base[Stride * idx[l] + c]. With AVX-512 one load per record and a 4x8 transpose
-// (4 + 4 shuffles for all fields) instead of a load and an insert per lane and field; it only
-// moves the bits. The loads are masked to the Count fields, so the last record of an array is
-// not read past.
+// (4 shuffles to pair the halves, 4 unpacks, up to 4 permutes) instead of a load and an insert
+// per lane and field; it only moves the bits. The loads are masked to the Count fields, so the last
+// record of an array is not read past.
 template <int Stride, int Count>
 inline void gather_fields(const double* base, const std::uint32_t* idx, Pack* out) {
   static_assert(Count >= 1 && Count <= 4 && Count <= Stride);

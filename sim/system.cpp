@@ -888,8 +888,8 @@ void System::split_pairs() {
   std::size_t k = 1;
   for (std::size_t i = 0; i < N && k < T; ++i)
     if (done[i] >= total * double(k) / double(T)) pair_split_[k++] = i + 1;
-  // On a multiple of 8 rows: with the state's arrays on cache-line boundaries, no line holds
-  // rows of two threads (8 rows of Vec3 are 3 lines, of double 1).
+  // On a multiple of 8 rows: with the state's Vec3 arrays (the ones both threads write) on
+  // cache-line boundaries, no line of them holds rows of two threads (8 rows are 3 lines).
   for (std::size_t m = 1; m < T; ++m)
     pair_split_[m] = std::min(N, std::max(pair_split_[m - 1], (pair_split_[m] + 4) / 8 * 8));
   // Each thread's list rows from the next thread's range on (its buffered rows).
@@ -970,9 +970,8 @@ void wait_until_reached(const std::atomic<std::uint64_t>& counter, std::uint64_t
 // its share of the pairs (its own rows straight into the state; then the entries reaching later
 // threads' rows, through its ghosts, their j side into its buffer), a wait for the earlier
 // threads' pairs, then for its chunk of particles their buffers in thread order and the wall
-// contacts. After it, the
-// forces of chunk(me) are complete (the others' chunks may not be yet). The ghosts must hold the
-// current positions and velocities (fill_ghosts).
+// contacts. After it, the forces of chunk(me) are complete (the others' chunks may not be yet).
+// The ghosts must hold the current positions and velocities (fill_ghosts).
 void System::force_phase(int me, bool rebuild_near) {
   State& s = state_;
   const std::size_t N = s.size();
