@@ -1091,17 +1091,16 @@ Tally radius_tally(const Campaign& camp, const Value& v, std::optional<bool> coh
   return t;
 }
 
-// Pairs (with, without cohesion) of the same model, distribution and radius; `holds(with,
-// without)`; values: with - without. model_only: one model.
-Tally cohesion_tally(const Campaign& camp, const Value& v,
-                     const std::function<bool(double, double)>& holds,
-                     std::optional<NormalModel> model_only = std::nullopt) {
+// The cases `first` picks, each paired with the case partner_of(its key) names; `holds(a, b)`
+// of the two values, values: a - b.
+Tally paired_tally(const Campaign& camp, const Value& v,
+                   const std::function<bool(double, double)>& holds,
+                   const std::function<bool(const CaseKey&)>& first,
+                   const std::function<CaseKey(CaseKey)>& partner_of) {
   Tally t;
   for (const Case& c : camp.cases) {
-    if (!c.key.cohesion || (model_only && c.key.model != *model_only)) continue;
-    CaseKey other = c.key;
-    other.cohesion = false;
-    const Case* o = camp.find(other);
+    if (!first(c.key)) continue;
+    const Case* o = camp.find(partner_of(c.key));
     const auto a = v(c);
     const auto b = o ? v(*o) : std::nullopt;
     if (!a || !b) continue;
@@ -1112,23 +1111,29 @@ Tally cohesion_tally(const Campaign& camp, const Value& v,
   return t;
 }
 
+// Pairs (with, without cohesion) of the same model, distribution and radius; `holds(with,
+// without)`; values: with - without. model_only: one model.
+Tally cohesion_tally(const Campaign& camp, const Value& v,
+                     const std::function<bool(double, double)>& holds,
+                     std::optional<NormalModel> model_only = std::nullopt) {
+  return paired_tally(
+      camp, v, holds,
+      [&](const CaseKey& k) { return k.cohesion && (!model_only || k.model == *model_only); },
+      [](CaseKey k) {
+        k.cohesion = false;
+        return k;
+      });
+}
+
 // Pairs (Hertz, Hooke) of the same cohesion, distribution and radius; values: Hertz - Hooke.
 Tally model_tally(const Campaign& camp, const Value& v,
                   const std::function<bool(double, double)>& holds) {
-  Tally t;
-  for (const Case& c : camp.cases) {
-    if (c.key.model != NormalModel::Hertz) continue;
-    CaseKey other = c.key;
-    other.model = NormalModel::Hooke;
-    const Case* o = camp.find(other);
-    const auto a = v(c);
-    const auto b = o ? v(*o) : std::nullopt;
-    if (!a || !b) continue;
-    ++t.of;
-    t.holds += int(holds(*a, *b));
-    t.values.push_back(*a - *b);
-  }
-  return t;
+  return paired_tally(
+      camp, v, holds, [](const CaseKey& k) { return k.model == NormalModel::Hertz; },
+      [](CaseKey k) {
+        k.model = NormalModel::Hooke;
+        return k;
+      });
 }
 
 TrendCheck make_check(std::string claim, const Tally& o, const Tally& p, std::string detail = {}) {

@@ -282,3 +282,30 @@ TEST_CASE("report: the trends are tested on our data and on the paper's", "[repo
   CHECK(verdict(1, 4) == Verdict::DoesNotHold);
   CHECK(verdict(0, 0) == Verdict::NoData);
 }
+
+TEST_CASE("report: Hertz and Hooke cases are paired by cohesion, distribution and radius",
+          "[report]") {
+  Campaign c;
+  const auto add = [&](NormalModel m, bool coh, int r, double phi) {
+    Case k;
+    k.key = {m, coh, Distribution::Mono, r};
+    k.name = case_name(k.key);
+    k.status = CaseStatus::Settled;
+    k.run.emplace();
+    k.run->porosity_bulk = phi;
+    c.cases.push_back(k);
+  };
+  add(NormalModel::Hertz, true, 75, 0.50);
+  add(NormalModel::Hooke, true, 75, 0.50 + 0.5 * kPorosityAlike);  // alike
+  add(NormalModel::Hertz, true, 120, 0.45);
+  add(NormalModel::Hooke, true, 120, 0.45 + 3 * kPorosityAlike);  // not alike
+  add(NormalModel::Hertz, false, 75, 0.40);                       // no Hooke partner
+  add(NormalModel::Hooke, false, 120, 0.40);                      // no Hertz partner
+  for (const TrendCheck& t : trend_checks(c))
+    if (t.claim.rfind("Hertz and Hooke give alike porosities", 0) == 0) {
+      CHECK(t.ours_of == 2);
+      CHECK(t.ours_holds == 1);
+      return;
+    }
+  FAIL("no Hertz-Hooke porosity claim");
+}
