@@ -34,11 +34,9 @@ void NeighbourList::build(const State& s, const Box& box) {
   }
 
   std::vector<std::uint32_t> new_start(N + 1, 0), new_j;
-  std::vector<Vec3> new_xi;
-  std::vector<double> new_energy;
+  std::vector<PairHistory> new_history;
   new_j.reserve(j.size() + N);
-  new_xi.reserve(j.size() + N);
-  new_energy.reserve(j.size() + N);
+  new_history.reserve(j.size() + N);
   const bool carry = start.size() == N + 1;
   std::vector<std::uint32_t> mine;
   for (std::size_t i = 0; i < N; ++i) {
@@ -66,26 +64,20 @@ void NeighbourList::build(const State& s, const Box& box) {
     }
     std::sort(mine.begin(), mine.end());
     for (std::uint32_t other : mine) {
-      Vec3 h = Vec3::Zero();
-      double e = 0;
+      PairHistory h;
       if (carry) {
         const auto first = j.begin() + start[i], last = j.begin() + start[i + 1];
         const auto it = std::lower_bound(first, last, other);
-        if (it != last && *it == other) {
-          h = xi[std::size_t(it - j.begin())];
-          e = spring_energy[std::size_t(it - j.begin())];
-        }
+        if (it != last && *it == other) h = history[std::size_t(it - j.begin())];
       }
       new_j.push_back(other);
-      new_xi.push_back(h);
-      new_energy.push_back(e);
+      new_history.push_back(h);
     }
     new_start[i + 1] = std::uint32_t(new_j.size());
   }
   start = std::move(new_start);
   j = std::move(new_j);
-  xi = std::move(new_xi);
-  spring_energy = std::move(new_energy);
+  history = std::move(new_history);
   x_at_build_ = s.x;
   ++builds_;
 }
@@ -95,38 +87,35 @@ void NeighbourList::reorder(const std::vector<std::uint32_t>& new_of) {
   if (start.size() != N + 1) return;
   struct Entry {
     std::uint32_t a, b;
-    Vec3 xi;
-    double E;
+    PairHistory h;
   };
   std::vector<Entry> kept;
   for (std::size_t i = 0; i < N; ++i)
     for (std::uint32_t k = start[i]; k < start[i + 1]; ++k) {
-      if (spring_energy[k] == 0 && xi[k] == Vec3::Zero()) continue;
+      const PairHistory& h = history[k];
+      if (h.E_t == 0 && h.xi == Vec3::Zero()) continue;
       const std::uint32_t a = new_of[i], b = new_of[j[k]];
       if (a < b)
-        kept.push_back({a, b, xi[k], spring_energy[k]});
+        kept.push_back({a, b, h});
       else
-        kept.push_back({b, a, -xi[k], spring_energy[k]});
+        kept.push_back({b, a, {-h.xi, h.E_t}});
     }
   std::sort(kept.begin(), kept.end(),
             [](const Entry& p, const Entry& q) { return p.a != q.a ? p.a < q.a : p.b < q.b; });
   start.assign(N + 1, 0);
   j.resize(kept.size());
-  xi.resize(kept.size());
-  spring_energy.resize(kept.size());
+  history.resize(kept.size());
   for (std::size_t k = 0; k < kept.size(); ++k) {
     ++start[kept[k].a + 1];
     j[k] = kept[k].b;
-    xi[k] = kept[k].xi;
-    spring_energy[k] = kept[k].E;
+    history[k] = kept[k].h;
   }
   for (std::size_t i = 0; i < N; ++i) start[i + 1] += start[i];
 }
 
 std::size_t NeighbourList::memory_bytes() const {
   return start.capacity() * sizeof(std::uint32_t) + j.capacity() * sizeof(std::uint32_t) +
-         xi.capacity() * sizeof(Vec3) + spring_energy.capacity() * sizeof(double) +
-         x_at_build_.capacity() * sizeof(Vec3) +
+         history.capacity() * sizeof(PairHistory) + x_at_build_.capacity() * sizeof(Vec3) +
          (cell_start_.capacity() + cell_items_.capacity()) * sizeof(std::uint32_t);
 }
 

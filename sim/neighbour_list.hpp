@@ -13,6 +13,14 @@ struct Box {
   double lx = 0, ly = 0, lz = 0;  // the walls are the faces of [0,lx] x [0,ly] x [0,lz] [m]
 };
 
+// A pair's tangential history: its spring xi [m] and the spring's energy E_t [J], side by side
+// (the near loops read both with one load per entry).
+struct PairHistory {
+  Vec3 xi = Vec3::Zero();
+  double E_t = 0;
+};
+static_assert(sizeof(PairHistory) == 4 * sizeof(double));
+
 class NeighbourList {
  public:
   // reach: extra surface gap that must be listed (the vdW cut-off, or 0) [m]; skin [m].
@@ -38,16 +46,15 @@ class NeighbourList {
   std::size_t memory_bytes() const;
   // Positions at the last build (the rebuild test measures travel from them) [m].
   const Vec3Array& positions_at_build() const { return x_at_build_; }
-  // Put back a list saved in a checkpoint (start, j, xi and spring_energy set by the caller).
+  // Put back a list saved in a checkpoint (start, j and history set by the caller).
   void restore(Vec3Array x_at_build, std::int64_t builds) {
     x_at_build_ = std::move(x_at_build);
     builds_ = builds;
   }
 
-  std::vector<std::uint32_t> start;   // entries of particle i: [start[i], start[i+1])
-  std::vector<std::uint32_t> j;       // partner index (> i)
-  std::vector<Vec3> xi;               // tangential history of the pair [m]
-  std::vector<double> spring_energy;  // energy in the pair's tangential spring [J]
+  std::vector<std::uint32_t> start;  // entries of particle i: [start[i], start[i+1])
+  std::vector<std::uint32_t> j;      // partner index (> i)
+  std::vector<PairHistory> history;  // per entry
 
  private:
   double reach_ = 0, skin_ = 0;

@@ -80,8 +80,12 @@ SystemSnapshot System::snapshot() const {
   snap.state = state_;
   snap.list_start = nlist_.start;
   snap.list_j = nlist_.j;
-  snap.list_xi = nlist_.xi;
-  snap.list_energy = nlist_.spring_energy;
+  snap.list_xi.reserve(nlist_.history.size());
+  snap.list_energy.reserve(nlist_.history.size());
+  for (const PairHistory& h : nlist_.history) {
+    snap.list_xi.push_back(h.xi);
+    snap.list_energy.push_back(h.E_t);
+  }
   snap.x_at_build = nlist_.positions_at_build();
   snap.list_builds = nlist_.builds();
   snap.wall_xi = wall_xi_;
@@ -98,8 +102,11 @@ void System::restore(const SystemSnapshot& snap) {
   state_ = snap.state;
   nlist_.start = snap.list_start;
   nlist_.j = snap.list_j;
-  nlist_.xi = snap.list_xi;
-  nlist_.spring_energy = snap.list_energy;
+  if (snap.list_energy.size() != snap.list_xi.size())
+    throw std::invalid_argument("snapshot: list_xi and list_energy differ in length");
+  nlist_.history.resize(snap.list_xi.size());
+  for (std::size_t k = 0; k < snap.list_xi.size(); ++k)
+    nlist_.history[k] = {snap.list_xi[k], snap.list_energy[k]};
   nlist_.restore(snap.x_at_build, snap.list_builds);
   wall_xi_ = snap.wall_xi;
   wall_energy_ = snap.wall_energy;
@@ -158,8 +165,7 @@ COHPACK_FLATTEN void System::pair_forces_recording(std::size_t i_begin, std::siz
   const double list_reach = nlist_.reach();
   const std::uint32_t* const start = nlist_.start.data();
   const std::uint32_t* const jj = nlist_.j.data();
-  Vec3* const hist = nlist_.xi.data();
-  double* const spring = nlist_.spring_energy.data();
+  PairHistory* const hist = nlist_.history.data();
   const PairConst* const pc = pair_const_.data();
   const Vec3* const x = s.x.data();
   const Vec3* const v = s.v.data();
@@ -181,10 +187,9 @@ COHPACK_FLATTEN void System::pair_forces_recording(std::size_t i_begin, std::siz
       const double reach = R_i + R[j] + list_reach;
       if (r2 >= reach * reach) {
         // Apart: the history is erased (stores only when there is one, most pairs have none).
-        if (has_history(spring[k], hist[k])) {
-          E_diss += spring[k];
-          hist[k].setZero();
-          spring[k] = 0;
+        if (has_history(hist[k].E_t, hist[k].xi)) {
+          E_diss += hist[k].E_t;
+          hist[k] = {};
         }
         continue;
       }
@@ -193,9 +198,8 @@ COHPACK_FLATTEN void System::pair_forces_recording(std::size_t i_begin, std::siz
       const SphereSphere g{delta * inv_r, r, R_i, R[j], inv_r};
       const Kinematics kin{v_i - v[j], w_i, w[j]};
       load_pair_part(p, pc[k]);
-      const ContactResult c = Model::evaluate(g, kin, p, hist[k], dt, spring[k]);
-      hist[k] = c.xi;
-      spring[k] = c.E_t;
+      const ContactResult c = Model::evaluate(g, kin, p, hist[k].xi, dt, hist[k].E_t);
+      hist[k] = {c.xi, c.E_t};
       const std::size_t jd = far_pass ? ghost_of(tally, j) : j;
       f[i] += c.F_i;
       out.f_j[jd] -= c.F_i;
@@ -319,7 +323,7 @@ void System::build_near(int me) {
       const std::uint32_t j = nlist_.j[k];
       const double r2 = (s.x[i] - s.x[j]).squaredNorm();
       const double reach = s.R[i] + s.R[j] + list_reach;
-      const bool history = has_history(nlist_.spring_energy[k], nlist_.xi[k]);
+      const bool history = has_history(nlist_.history[k].E_t, nlist_.history[k].xi);
       if (history || r2 < (reach + far) * (reach + far)) {
         const bool far_row = j >= pe;
         NearPairs& np = far_row ? tally.near_far : tally.near;
@@ -513,8 +517,7 @@ COHPACK_FLATTEN void System::pair_forces_near(NearPairs& list, const Partners& p
   const std::size_t n_near = list.k.size();
   const PairConst* const pair_const = pair_const_.data();
   const PairParamsT<Pack> base = run_wide<Pack>(base_);
-  Vec3* const hist = nlist_.xi.data();
-  double* const spring = nlist_.spring_energy.data();
+  PairHistory* const hist = nlist_.history.data();
   const Vec3* const x = s.x.data();
   const Vec3* const v = s.v.data();
   const Vec3* const w = s.w.data();
@@ -535,21 +538,21 @@ COHPACK_FLATTEN void System::pair_forces_near(NearPairs& list, const Partners& p
     const SphereSphereT<Pack> g{delta * inv_r, r, R_i, R_j, inv_r};
     const KinematicsT<Pack> kin{gather3(v, ii) - gather3(v_j, jj), gather3(w, ii),
                                 gather3(w_j, jj)};
-    const TouchingResult<Pack> c = Model::evaluate_any(
-        g, kin, wide_params(base, pair_const, kk), gather3(hist, kk), dt, gather<1>(spring, kk));
+    Pack h[4];  // xi (3 fields) and E_t
+    gather_fields<4, 4>(hist->xi.data(), kk, h);
+    const TouchingResult<Pack> c = Model::evaluate_any(g, kin, wide_params(base, pair_const, kk),
+                                                       {h[0], h[1], h[2]}, dt, h[3]);
     for (int l = 0; l < count; ++l) {
       const std::uint32_t i = ii[l], j = jj[l], k = kk[l];
       const std::uint32_t e = q.e[l] & ~PairQueue::kErase;
       if (q.e[l] & PairQueue::kErase) {  // apart: the history is erased
-        E_diss += spring[k];
-        hist[k].setZero();
-        spring[k] = 0;
+        E_diss += hist[k].E_t;
+        hist[k] = {};
         live[e] = 0;
         continue;
       }
       const Vec3 F(c.F_i.x[l], c.F_i.y[l], c.F_i.z[l]);
-      hist[k] = Vec3(c.xi.x[l], c.xi.y[l], c.xi.z[l]);
-      spring[k] = c.E_t[l];
+      hist[k] = {Vec3(c.xi.x[l], c.xi.y[l], c.xi.z[l]), c.E_t[l]};
       f[i] += F;
       f_j[j] -= F;
       t[i] += Vec3(c.T_i.x[l], c.T_i.y[l], c.T_i.z[l]);
@@ -1182,7 +1185,7 @@ Energies System::energies() const {
   }
   std::visit([&](auto model) { add_elastic_energy<decltype(model)>(e); }, pair_model_);
   std::visit([&](auto model) { add_wall_elastic_energy<decltype(model)>(e); }, wall_model_);
-  for (double E_t : nlist_.spring_energy) e.elastic_tangential += E_t;
+  for (const PairHistory& h : nlist_.history) e.elastic_tangential += h.E_t;
   for (double E_t : wall_energy_) e.elastic_tangential += E_t;
   e.dissipated = E_diss_;
   e.cohesion_work = W_coh_;

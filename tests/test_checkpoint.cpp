@@ -76,9 +76,9 @@ class StopAt : public RunObserver {
   std::atomic<bool>& flag_;
 };
 
-template <class A, class B>
-bool same_bits(const std::vector<Vec3, A>& a, const std::vector<Vec3, B>& b) {
-  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(Vec3)) == 0;
+template <class T, class A, class B>
+bool same_bits(const std::vector<T, A>& a, const std::vector<T, B>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0;
 }
 
 struct Run {
@@ -147,7 +147,7 @@ TEST_CASE("checkpoint: interrupted and resumed runs end bit-identical", "[checkp
   CHECK(same_bits(sys->state().x, whole.state().x));
   CHECK(same_bits(sys->state().v, whole.state().v));
   CHECK(same_bits(sys->state().w, whole.state().w));
-  CHECK(same_bits(sys->neighbours().xi, whole.neighbours().xi));
+  CHECK(same_bits(sys->neighbours().history, whole.neighbours().history));
   CHECK(sys->energies().dissipated == whole.energies().dissipated);
   fs::remove(file);
 }

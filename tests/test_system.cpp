@@ -90,7 +90,7 @@ std::size_t check_complete(const NeighbourList& nl, const State& s, double extra
 // The list's own structure: CSR, partners > i, sorted, unique; all within reach + skin at build.
 void check_structure(const NeighbourList& nl, const State& s, bool at_build) {
   REQUIRE(nl.start.size() == s.size() + 1);
-  REQUIRE(nl.j.size() == nl.xi.size());
+  REQUIRE(nl.j.size() == nl.history.size());
   REQUIRE(nl.start.back() == nl.j.size());
   std::size_t bad = 0;
   for (std::uint32_t i = 0; i < s.size(); ++i)
@@ -238,7 +238,8 @@ TEST_CASE("tangential history is carried across a rebuild", "[system]") {
       return Vec3(1e-9 * i + 1e-12 * j, -1e-9 * j, 1e-15 * (i + j) + 1.0 / 3.0e9);
     };
     for (std::uint32_t i = 0; i < s.size(); ++i)
-      for (std::uint32_t k = nl.start[i]; k < nl.start[i + 1]; ++k) nl.xi[k] = tag(i, nl.j[k]);
+      for (std::uint32_t k = nl.start[i]; k < nl.start[i + 1]; ++k)
+        nl.history[k].xi = tag(i, nl.j[k]);
     const NeighbourList old = nl;
     for (Vec3& x : s.x) x += Vec3(rng.uniform(-15e-6, 15e-6), rng.uniform(-15e-6, 15e-6), 0);
     nl.build(s, box);
@@ -248,10 +249,10 @@ TEST_CASE("tangential history is carried across a rebuild", "[system]") {
         const std::uint32_t j = nl.j[k];
         if (listed(old, i, j)) {
           ++kept;
-          if (nl.xi[k] != tag(i, j)) ++wrong;  // bit for bit
+          if (nl.history[k].xi != tag(i, j)) ++wrong;  // bit for bit
         } else {
           ++fresh;
-          if (nl.xi[k] != Vec3::Zero()) ++wrong;
+          if (nl.history[k].xi != Vec3::Zero()) ++wrong;
         }
       }
     INFO("kept " << kept << " fresh " << fresh);
@@ -275,8 +276,8 @@ TEST_CASE("tangential history is carried across a rebuild", "[system]") {
     };
     for (std::uint32_t i = 0; i < s.size(); ++i)
       for (std::uint32_t k = nl.start[i]; k < nl.start[i + 1]; ++k) {
-        nl.xi[k] = tag(i, nl.j[k]);
-        nl.spring_energy[k] = 1e-15 * (i + 1);
+        nl.history[k].xi = tag(i, nl.j[k]);
+        nl.history[k].E_t = 1e-15 * (i + 1);
       }
     // A random permutation: old index i becomes new_of[i].
     std::vector<std::uint32_t> old_of(s.size());
@@ -301,8 +302,8 @@ TEST_CASE("tangential history is carried across a rebuild", "[system]") {
         const std::uint32_t i = old_of[a], j = old_of[nl.j[k]];
         const Vec3 expect = i < j ? tag(i, j) : Vec3(-tag(j, i));
         if (i > j) ++flipped;
-        if (nl.xi[k] != expect) ++wrong;  // bit for bit
-        if (nl.spring_energy[k] != 1e-15 * (std::min(i, j) + 1)) ++wrong;
+        if (nl.history[k].xi != expect) ++wrong;  // bit for bit
+        if (nl.history[k].E_t != 1e-15 * (std::min(i, j) + 1)) ++wrong;
       }
     INFO("pairs " << pairs << ", flipped " << flipped);
     CHECK(flipped > 50);
@@ -340,13 +341,14 @@ TEST_CASE("tangential history is carried across a rebuild", "[system]") {
     long with_history = 0, wrong = 0;
     for (std::uint32_t i = 0; i < s.size(); ++i)
       for (std::uint32_t k = nl.start[i]; k < nl.start[i + 1]; ++k) {
-        if (nl.xi[k] == Vec3::Zero()) continue;
+        if (nl.history[k].xi == Vec3::Zero()) continue;
         ++with_history;
         const std::uint32_t j = nl.j[k];
         const auto first = copy.j.begin() + copy.start[i],
                    last = copy.j.begin() + copy.start[i + 1];
         const auto it = std::lower_bound(first, last, j);
-        if (it == last || *it != j || copy.xi[std::size_t(it - copy.j.begin())] != nl.xi[k])
+        if (it == last || *it != j ||
+            copy.history[std::size_t(it - copy.j.begin())].xi != nl.history[k].xi)
           ++wrong;
       }
     INFO("pairs with history " << with_history);
