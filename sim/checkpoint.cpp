@@ -148,7 +148,7 @@ void validate(const Checkpoint& ck, const Reader& r) {
   if (s.list_start.size() != N + 1 || s.list_start.front() != 0 ||
       s.list_start.back() != s.list_j.size())
     r.fail("neighbour list offsets do not match its entries");
-  if (s.list_xi.size() != s.list_j.size() || s.list_energy.size() != s.list_j.size())
+  if (s.list_history.size() != s.list_j.size())
     r.fail("contact history is not aligned with the neighbour list");
   for (std::size_t i = 0; i < N; ++i) {
     if (s.list_start[i] > s.list_start[i + 1]) r.fail("neighbour list offsets decrease");
@@ -176,8 +176,15 @@ void write_checkpoint(const std::filesystem::path& file, const Checkpoint& ck) {
   write_state(w, s.state);
   w.vec(s.list_start);
   w.vec(s.list_j);
-  w.vec(s.list_xi);
-  w.vec(s.list_energy);
+  // The history as two arrays, spring then energy (the format before PairHistory).
+  std::vector<Vec3> list_xi;
+  std::vector<double> list_energy;
+  for (const PairHistory& h : s.list_history) {
+    list_xi.push_back(h.xi);
+    list_energy.push_back(h.E_t);
+  }
+  w.vec(list_xi);
+  w.vec(list_energy);
   w.vec(s.x_at_build);
   w.pod(s.list_builds);
   w.vec(s.wall_xi);
@@ -233,8 +240,12 @@ Checkpoint read_checkpoint(const std::filesystem::path& file) {
   s.state = read_state(b);
   s.list_start = b.vec<std::uint32_t>("list_start");
   s.list_j = b.vec<std::uint32_t>("list_j");
-  s.list_xi = b.vec<Vec3>("list_xi");
-  s.list_energy = b.vec<double>("list_energy");
+  const std::vector<Vec3> list_xi = b.vec<Vec3>("list_xi");
+  const std::vector<double> list_energy = b.vec<double>("list_energy");
+  if (list_energy.size() != list_xi.size())
+    b.fail("contact history is not aligned with the neighbour list");
+  for (std::size_t k = 0; k < list_xi.size(); ++k)
+    s.list_history.push_back({list_xi[k], list_energy[k]});
   s.x_at_build = b.vec<Vec3, Vec3Array>("x_at_build");
   s.list_builds = b.pod<std::int64_t>();
   s.wall_xi = b.vec<Vec3>("wall_xi");

@@ -80,12 +80,7 @@ SystemSnapshot System::snapshot() const {
   snap.state = state_;
   snap.list_start = nlist_.start;
   snap.list_j = nlist_.j;
-  snap.list_xi.reserve(nlist_.history.size());
-  snap.list_energy.reserve(nlist_.history.size());
-  for (const PairHistory& h : nlist_.history) {
-    snap.list_xi.push_back(h.xi);
-    snap.list_energy.push_back(h.E_t);
-  }
+  snap.list_history = nlist_.history;
   snap.x_at_build = nlist_.positions_at_build();
   snap.list_builds = nlist_.builds();
   snap.wall_xi = wall_xi_;
@@ -102,11 +97,7 @@ void System::restore(const SystemSnapshot& snap) {
   state_ = snap.state;
   nlist_.start = snap.list_start;
   nlist_.j = snap.list_j;
-  if (snap.list_energy.size() != snap.list_xi.size())
-    throw std::invalid_argument("snapshot: list_xi and list_energy differ in length");
-  nlist_.history.resize(snap.list_xi.size());
-  for (std::size_t k = 0; k < snap.list_xi.size(); ++k)
-    nlist_.history[k] = {snap.list_xi[k], snap.list_energy[k]};
+  nlist_.history = snap.list_history;
   nlist_.restore(snap.x_at_build, snap.list_builds);
   wall_xi_ = snap.wall_xi;
   wall_energy_ = snap.wall_energy;

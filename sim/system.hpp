@@ -91,9 +91,8 @@ struct NearStats {
 struct SystemSnapshot {
   State state;  // with the forces and torques of the last evaluation
   std::vector<std::uint32_t> list_start, list_j;
-  std::vector<Vec3> list_xi;        // tangential history per list entry [m]
-  std::vector<double> list_energy;  // tangential spring energy per list entry [J]
-  Vec3Array x_at_build;             // positions at the last list build [m]
+  std::vector<PairHistory> list_history;  // tangential history per list entry
+  Vec3Array x_at_build;                   // positions at the last list build [m]
   std::int64_t list_builds = 0;
   std::vector<Vec3> wall_xi;        // 6 per particle [m]
   std::vector<double> wall_energy;  // 6 per particle [J]

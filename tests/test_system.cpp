@@ -10,7 +10,6 @@
 #include <fstream>
 #include <memory>
 #include <numbers>
-#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -544,23 +543,6 @@ TEST_CASE("restored snapshots and recorded steps continue bit-identically (1 and
 // looked at, so any near skin must give the same run, bit for bit: rebuilt every step (a tiny
 // skin), the default, and the Verlet skin itself (rarely rebuilt). A near list that missed a pair
 // coming into reach, or kept a stale history, would change the trajectories.
-TEST_CASE("a snapshot whose list histories differ in length is refused", "[system]") {
-  const SolverParams p = sticky_gas_params();
-  const State init = random_gas(particles(200, Distribution::Uniform, 40e-6, 10e-6), p.box, 0.3, 7);
-  System a(p, init);
-  for (int k = 0; k < 50; ++k) a.step();
-  SystemSnapshot snap = a.snapshot();
-  REQUIRE(!snap.list_j.empty());
-  REQUIRE(snap.list_xi.size() == snap.list_j.size());
-  REQUIRE(snap.list_energy.size() == snap.list_j.size());
-  System b(p, snap.state);
-  b.restore(snap);
-  CHECK(b.state().x == a.state().x);
-  snap.list_energy.pop_back();
-  System c(p, snap.state);
-  CHECK_THROWS_AS(c.restore(snap), std::invalid_argument);
-}
-
 TEST_CASE("near lists: any near skin gives the same run, bit for bit (1 and 2 threads)",
           "[system]") {
   SolverParams p = sticky_gas_params();
