@@ -485,6 +485,20 @@ inline unsigned held_bits(const std::uint8_t* live) {
   return b;
 #endif
 }
+// The contact count (d > 0) and the deepest overlap ratio d / R_ref over a batch's `applied`
+// lanes, all at once: a lane that fails the test against the ratio before the batch fails it
+// against every later value, so only the (rare) lanes that pass are taken one by one, in lane
+// order, which gives the per-lane loop's result exactly.
+inline void count_and_deepest(const Pack& d, const Pack& R_ref, unsigned applied,
+                              std::size_t& touching, double& max_ratio) {
+  touching += std::size_t(__builtin_popcount(less_bits(Pack{}, d) & applied));
+  for (unsigned deeper = less_bits(max_ratio * R_ref * (1.0 - 1e-12), d) & applied; deeper != 0;
+       deeper &= deeper - 1) {
+    const int l = __builtin_ctz(deeper);
+    if (d[l] > max_ratio * R_ref[l] * (1.0 - 1e-12))
+      max_ratio = std::max(max_ratio, d[l] / R_ref[l]);
+  }
+}
 }  // namespace
 
 // The pair loop of a step without recording, over the thread's near list. Its entries are tested
@@ -552,19 +566,9 @@ COHPACK_FLATTEN void System::pair_forces_near(NearPairs& list, const Partners& p
       W_coh += c.P_coh[l] * dt;
       live[e] = c.d[l] > 0.0;
     }
-    // The contact count and the deepest overlap ratio for all lanes at once: a lane that fails
-    // the test against the ratio before the batch fails it against every later value, so only the
-    // (rare) lanes that pass are taken one by one, in lane order, as the loop above had done.
     unsigned held = 0;
     for (int l = 0; l < count; ++l) held |= unsigned((q.e[l] & PairQueue::kErase) == 0) << l;
-    touching += std::size_t(__builtin_popcount(less_bits(Pack{}, c.d) & held));
-    const Pack R_min = choose(R_j < R_i, R_j, R_i);  // std::min
-    for (unsigned deeper = less_bits(max_ratio * R_min * (1.0 - 1e-12), c.d) & held; deeper != 0;
-         deeper &= deeper - 1) {
-      const int l = __builtin_ctz(deeper);
-      const double d = c.d[l], R_l = R_min[l];
-      if (d > max_ratio * R_l * (1.0 - 1e-12)) max_ratio = std::max(max_ratio, d / R_l);
-    }
+    count_and_deepest(c.d, choose(R_j < R_i, R_j, R_i), held, touching, max_ratio);  // std::min
   };
   for (std::size_t e0 = 0; e0 < n_near; e0 += kLanes) {
     const PackVec3 delta = gather3(x, ni + e0) - gather3(x_j, nj + e0);
@@ -641,14 +645,7 @@ COHPACK_FLATTEN void System::wall_forces_near(ThreadTally& tally) {
       W_coh += c.P_coh[l] * dt;
       live[e0 + std::size_t(l)] = c.d[l] > 0.0;
     }
-    // As in pair_forces_near: all lanes at once, the rare deeper ones one by one in lane order.
-    touching += std::size_t(__builtin_popcount(less_bits(Pack{}, c.d) & in));
-    for (unsigned deeper = less_bits(max_ratio * R_i * (1.0 - 1e-12), c.d) & in; deeper != 0;
-         deeper &= deeper - 1) {
-      const int l = __builtin_ctz(deeper);
-      const double d = c.d[l];
-      if (d > max_ratio * R_i[l] * (1.0 - 1e-12)) max_ratio = std::max(max_ratio, d / R_i[l]);
-    }
+    count_and_deepest(c.d, R_i, in, touching, max_ratio);
   }
   tally.E_diss = E_diss;
   tally.W_coh = W_coh;
