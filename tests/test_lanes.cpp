@@ -254,12 +254,14 @@ TEST_CASE("lanes: gathered fields are the records' fields, bit for bit", "[lanes
     return std::vector<double>(a.begin() + std::ptrdiff_t(from), a.begin() + std::ptrdiff_t(to));
   };
   // Each set has the last record (10): in the array of Vec3, the records of 6 (fields 0-3, and
-  // fields 4-5 read from the fifth double on, the layout of wide_params) and plain doubles.
+  // fields 4-5 read from the fifth double on, the layout of wide_params), the records of 4 (the
+  // pair histories) and plain doubles.
   const std::uint32_t idx[2][kLanes] = {{10, 0, 3, 3, 9, 1, 5, 10}, {2, 4, 6, 8, 7, 10, 0, 1}};
   for (const auto* id : idx) {
     check_gather_fields<3, 3>(part(0, 3 * kRecords), id);
     check_gather_fields<6, 4>(part(0, 6 * kRecords - 2), id);
     check_gather_fields<6, 2>(part(4, 6 * kRecords), id);
+    check_gather_fields<4, 4>(part(0, 4 * kRecords), id);  // the PairHistory records
     check_gather_fields<1, 1>(part(0, kRecords), id);
   }
   const std::vector<Vec3> v = {Vec3(1, 2, 3), Vec3(4, 5, 6), Vec3(7, 8, 9)};
