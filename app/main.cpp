@@ -446,6 +446,7 @@ struct SweepRequest {
   std::string slurm;  // non-empty: write the Slurm job-array script here instead of running
   std::string time_limit = "24:00:00";
   double report_every = 30;
+  std::vector<std::string> overrides;  // --set, for every scene
 };
 
 CLI::App* add_sweep_command(CLI::App& app, SweepRequest& req) {
@@ -462,12 +463,15 @@ CLI::App* add_sweep_command(CLI::App& app, SweepRequest& req) {
   cmd->add_option("--time", req.time_limit, "Slurm time limit per task (default 24:00:00)");
   cmd->add_option("--report-every", req.report_every, "seconds between progress lines")
       ->check(CLI::PositiveNumber);
+  cmd->add_option("--set", req.overrides,
+                  "override a key of every scene, section.key=value (value in TOML syntax); "
+                  "repeatable");
   return cmd;
 }
 
 int cmd_sweep(const SweepRequest& req) {
   const std::vector<std::filesystem::path> inputs(req.inputs.begin(), req.inputs.end());
-  const std::vector<sweep::Job> jobs = sweep::plan(inputs, req.runs);
+  const std::vector<sweep::Job> jobs = sweep::plan(inputs, req.runs, req.overrides);
   const std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe");
   if (!req.slurm.empty()) {
     const std::filesystem::path runs =

@@ -2,3 +2,7 @@ add_executable(bench_step bench_step.cpp)
 target_link_libraries(bench_step PRIVATE cohpack_sim)
 target_compile_definitions(bench_step PRIVATE COHPACK_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 set_target_properties(bench_step PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
+
+add_executable(bench_vtk_encoding bench_vtk_encoding.cpp)
+target_link_libraries(bench_vtk_encoding PRIVATE cohpack_viz)
+set_target_properties(bench_vtk_encoding PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)

@@ -1,5 +1,6 @@
 #include "sim/run.hpp"
 
+#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <sstream>
@@ -271,6 +272,24 @@ void TimeSeriesWriter::on_sample(const Sample& s) {
   if (!*out_) throw OutputError("cannot write " + file_.string() + " (disk full?)");
 }
 
+double nominal_time(std::int64_t step, double dt) {
+  // dt = m x 10^-d with m an integer: its shortest decimal form has d decimals.
+  char buf[64];
+  const auto r = std::to_chars(buf, buf + sizeof buf, dt, std::chars_format::scientific);
+  const std::string text(buf, r.ptr);
+  const std::size_t e = text.find('e');
+  const std::size_t dot = text.find('.');
+  const int fraction = dot == std::string::npos || dot > e ? 0 : int(e - dot - 1);
+  const int d = fraction - std::atoi(text.c_str() + e + 1);
+  const double product = double(step) * dt;
+  if (d < 0 || d > 22) return product;
+  const double scale = std::pow(10.0, d);
+  const double m = std::round(dt * scale);
+  const double n = double(step) * m;  // exact while below 2^53
+  if (!(n < 9007199254740992.0)) return product;
+  return n / scale;
+}
+
 RunResult run_simulation(const Scene& scene, System& sys, RunObserver& observer,
                          const RunOptions& options) {
   using clock = std::chrono::steady_clock;
@@ -286,11 +305,18 @@ RunResult run_simulation(const Scene& scene, System& sys, RunObserver& observer,
   LoopState loop = options.resume ? *options.resume : LoopState{};
   if (options.resume) ++loop.segments;
   int frame = int(loop.frame_times.size());
+  std::int64_t last_frame_step = -1;  // the step of this segment's last regular frame
   const auto emit = [&](bool final, const std::vector<ContactRecord>& contacts) {
-    if (!final) loop.frame_times.push_back(sys.time());
+    const double t = nominal_time(sys.steps(), dt);
     Snapshot snap;
-    snap.frame = frame++;
-    snap.time = sys.time();
+    if (final && sys.steps() == last_frame_step) {
+      snap.frame = frame - 1;  // the run stopped on a frame step: that frame becomes the final one
+    } else {
+      snap.frame = frame++;
+      if (!final) loop.frame_times.push_back(t);
+    }
+    if (!final) last_frame_step = sys.steps();
+    snap.time = t;
     snap.step = sys.steps();
     snap.final = final;
     snap.state = &sys.state();
@@ -323,7 +349,8 @@ RunResult run_simulation(const Scene& scene, System& sys, RunObserver& observer,
   bool& armed = loop.settle_armed;  // the settle test starts once the bed has moved
   bool& warned_contact_time = loop.warned_contact_time;
   bool& warned_skin = loop.warned_skin;
-  auto last_report = t0;
+  // The rate (and so the ETA) is measured from the first step: frame 0 and its render are set-up.
+  auto last_report = clock::now();
   auto last_checkpoint = t0;
   std::int64_t last_report_step = sys.steps();
   while (true) {
@@ -399,8 +426,10 @@ RunResult run_simulation(const Scene& scene, System& sys, RunObserver& observer,
   if (res.stop == StopReason::Failed) save(CheckpointKind::Failed);
   if (sys.steps() % settle_every != 0) observer.on_sample(sample(sys, sys.mean_speed()));
   // The final frame shows the contacts of the last step. A run stopped early did not record
-  // them; a force evaluation advances the tangential history, so re-evaluate on a copy.
-  res.final_contacts = sys.steps() == last_step ? sys.contacts() : contacts_now(sys);
+  // them (unless it stopped on a frame step); a force evaluation advances the tangential
+  // history, so re-evaluate on a copy.
+  const bool recorded = sys.steps() == last_step || sys.steps() == last_frame_step;
+  res.final_contacts = recorded ? sys.contacts() : contacts_now(sys);
   emit(true, res.final_contacts);
   sys.set_record_contacts(false);
 

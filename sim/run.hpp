@@ -158,7 +158,12 @@ struct RunResult {
   std::vector<ContactRecord> final_contacts;  // the contacts of the final state
 };
 
-// Step until t_end, settling, or an interrupt; frames every output.every (and first and last).
+// The time of step `step` as written in frames and .pvd files: step x dt rounded to the decimals
+// dt is given with (140000 steps of 1e-7 s: 0.014, not the product's 0.013999999999999999).
+double nominal_time(std::int64_t step, double dt);
+
+// Step until t_end, settling, or an interrupt; frames every output.every (and first and last;
+// a run that stops on a frame step writes that frame once, as the final one).
 RunResult run_simulation(const Scene& scene, System& system, RunObserver& observer,
                          const RunOptions& options = {});
 

@@ -67,6 +67,16 @@ const char* to_string(Rolling r) {
   return "?";
 }
 
+const char* to_string(VtkEncoding e) {
+  switch (e) {
+    case VtkEncoding::Inline:
+      return "inline";
+    case VtkEncoding::RawAppended:
+      return "raw-appended";
+  }
+  return "?";
+}
+
 namespace {
 
 // "FILE:LINE: KEY = VALUE: EXPECTED"; ":LINE" omitted for line 0, " = VALUE" for an empty value
@@ -124,7 +134,7 @@ const std::vector<SectionSchema>& schema() {
       {"gravity", {"g"}},
       {"output",
        {"dir", "every", "frames", "contacts", "snapshots", "plots", "color_by", "render_every",
-        "views", "image_width", "image_height", "checkpoint_every"}},
+        "views", "image_width", "image_height", "checkpoint_every", "vtk_encoding"}},
   };
   return s;
 }
@@ -535,7 +545,8 @@ toml::table resolved_table(const Scene& sc) {
                      {"views", std::move(views)},
                      {"image_width", o.image_width},
                      {"image_height", o.image_height},
-                     {"checkpoint_every", o.checkpoint_every}};
+                     {"checkpoint_every", o.checkpoint_every},
+                     {"vtk_encoding", to_string(o.vtk_encoding)}};
   if (o.dir) output.insert_or_assign("dir", *o.dir);
   t.insert_or_assign("output", std::move(output));
   return t;
@@ -768,6 +779,10 @@ Scene parse_scene(const std::string& text, const std::filesystem::path& file,
     o.image_width = static_cast<int>(s.integer("image_width", 16, 8192).value_or(1200));
     o.image_height = static_cast<int>(s.integer("image_height", 16, 8192).value_or(900));
     o.checkpoint_every = s.number("checkpoint_every", kNonNegative).value_or(600.0);
+    o.vtk_encoding =
+        s.enumeration<VtkEncoding>("vtk_encoding", {{"inline", VtkEncoding::Inline},
+                                                    {"raw-appended", VtkEncoding::RawAppended}})
+            .value_or(VtkEncoding::Inline);
   }
 
   sc.resolved_toml = stream_resolved(resolved_table(sc), sc, overrides);

@@ -16,11 +16,17 @@ enum class Distribution { Mono, Uniform, Gaussian };
 enum class NormalModel { Hertz, Hooke };
 enum class Cohesion { None, Sjkr };
 enum class Rolling { None, Cdt };
+// How VTK XML files store their arrays: Inline (base64 inside each DataArray element, zlib
+// compressed: well-formed XML, read by every ParaView) or RawAppended (one raw binary block after
+// the XML: smaller and faster, but not XML, so expat-based readers such as Debian 12's ParaView
+// 5.11 reject it).
+enum class VtkEncoding { Inline, RawAppended };
 
 const char* to_string(Distribution d);
 const char* to_string(NormalModel m);
 const char* to_string(Cohesion c);
 const char* to_string(Rolling r);
+const char* to_string(VtkEncoding e);
 
 // A user error in an input: which file (or "--set"), line (0 if unknown), key and value, and what
 // was expected. Caught once in app/ and turned into a message and exit code 2.
@@ -89,6 +95,7 @@ struct OutputConfig {
   std::vector<std::string> views = {"iso"};
   int image_width = 1200, image_height = 900;
   double checkpoint_every = 600;  // wall-clock seconds between checkpoints; 0: only when stopped
+  VtkEncoding vtk_encoding = VtkEncoding::Inline;
 };
 
 struct Scene {

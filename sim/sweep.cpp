@@ -53,12 +53,14 @@ RunState run_state(const fs::path& out) {
   return fs::exists(out / "checkpoint.bin") ? RunState::Resumable : RunState::New;
 }
 
-std::vector<Job> plan(const std::vector<fs::path>& inputs, const fs::path& runs_root) {
+std::vector<Job> plan(const std::vector<fs::path>& inputs, const fs::path& runs_root,
+                      const std::vector<std::string>& overrides) {
   std::vector<Job> jobs;
   std::map<fs::path, fs::path> used;  // output folder -> scene
   for (const fs::path& file : scene_files(inputs)) {
-    const Scene scene = load_scene(file);
+    const Scene scene = load_scene(file, overrides);
     Job j;
+    j.overrides = overrides;
     j.scene_file = fs::absolute(file);
     j.name = scene.run.name;
     j.out = runs_root.empty() ? output_dir(scene, "") : runs_root / scene.run.name;
@@ -115,6 +117,7 @@ pid_t spawn(const Job& job, const Options& opt) {
     args.insert(args.end(), {"--resume", job.out.string()});
   } else {
     args.insert(args.end(), {job.scene_file.string(), "--out", job.out.string()});
+    for (const std::string& o : job.overrides) args.insert(args.end(), {"--set", o});
   }
   args.insert(args.end(), {"--threads", std::to_string(opt.threads_per_job)});
   ensure_directory(job.out);
@@ -293,6 +296,8 @@ std::string slurm_script(const std::vector<Job>& jobs, const fs::path& binary,
     << "scene=${SCENES[${SLURM_ARRAY_TASK_ID:?run this script with sbatch}]}\n"
     << "args=(sweep \"$scene\" --jobs 1 --threads-per-job \"$OMP_NUM_THREADS\")\n";
   if (!runs_root.empty()) s << "args+=(--runs " << quote(runs_root.string()) << ")\n";
+  if (!jobs.empty())
+    for (const std::string& o : jobs.front().overrides) s << "args+=(--set " << quote(o) << ")\n";
   s << "\"$COHPACK\" \"${args[@]}\" &\n"
     << "child=$!\n"
     << "trap 'kill -TERM \"$child\"; wait \"$child\"; code=$?; "

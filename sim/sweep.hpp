@@ -25,13 +25,17 @@ struct Job {
   std::filesystem::path out;         // the run's output folder
   double t_end = 0;                  // [s]
   RunState state = RunState::New;
+  std::vector<std::string> overrides;  // --set of every new run ("section.key=value")
 };
 
 // The jobs of the inputs (scene_files() of sim/scene.hpp): each scene loaded (SceneError when bad,
 // before anything runs), its output folder runs_root/<run.name> (runs_root empty: the scene's own
-// output folder), and state. Two scenes writing to the same folder are an InputError.
+// output folder), and state. `overrides` (--set) apply to every scene, as `run --set` does, and
+// are passed to each new run (a resumed run keeps the scene it saved). Two scenes writing to
+// the same folder are an InputError.
 std::vector<Job> plan(const std::vector<std::filesystem::path>& inputs,
-                      const std::filesystem::path& runs_root);
+                      const std::filesystem::path& runs_root,
+                      const std::vector<std::string>& overrides = {});
 
 // The state of a run folder, from its summary.json and checkpoint.bin.
 RunState run_state(const std::filesystem::path& out);

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <array>
 #include <cerrno>
+#include <charconv>
 #include <csignal>
 #include <cstdio>
 #include <cstring>
@@ -217,6 +218,47 @@ TEST_CASE("cli: settle_speed stops a run and says so", "[cli]") {
   CHECK(summary["run"]["time"].get<double>() < 0.2);
 }
 
+TEST_CASE("cli: a run that stops on a frame step writes that frame once, at its nominal time",
+          "[cli]") {
+  const fs::path d = temp_dir("frame_stop");
+  // Every settle test (5000 steps of 2e-7 s) falls on a frame step (every 1e-3 s).
+  const fs::path scene = write(d, "tiny.toml",
+                               tiny_scene("settle_speed = 1e-3\nsettle_check_every = 5000\n") +
+                                   "\n[output]\nevery = 1e-3\nsnapshots = false\nplots = false\n");
+  const Result r =
+      cohpack("run " + scene.string() + " --set run.t_end=0.2 --out " + (d / "o").string());
+  INFO(r.output);
+  REQUIRE(r.code == 0);
+  REQUIRE(r.output.find("stopped: settled") != std::string::npos);
+  const auto summary = nlohmann::json::parse(slurp(d / "o" / "summary.json"));
+  const std::int64_t steps = summary["run"]["steps"];
+  REQUIRE(steps % 5000 == 0);
+  for (const char* series : {"particles.pvd", "contacts.pvd"}) {
+    INFO(series);
+    const std::string pvd = slurp(d / "o" / series);
+    std::vector<std::string> times, files;
+    for (std::size_t at = 0; (at = pvd.find("timestep=\"", at)) != std::string::npos;) {
+      at += 10;
+      times.push_back(pvd.substr(at, pvd.find('"', at) - at));
+      const std::size_t f = pvd.find("file=\"", at) + 6;
+      files.push_back(pvd.substr(f, pvd.find('"', f) - f));
+    }
+    // Frames 0, 1e-3, ..., the last one at the settled step: each time once, as k x 1e-3.
+    REQUIRE(times.size() == std::size_t(steps / 5000) + 1);
+    for (std::size_t k = 0; k < times.size(); ++k) {
+      INFO(k);
+      char want[32];
+      const auto e = std::to_chars(want, want + sizeof want, double(k) / 1000);
+      CHECK(times[k] == std::string(want, e.ptr));
+      CHECK(fs::exists(d / "o" / files[k]));
+    }
+    std::size_t on_disk = 0;
+    for (const auto& e : fs::directory_iterator(d / "o" / "frames"))
+      if (e.path().filename().string().rfind(std::string(series).substr(0, 8), 0) == 0) ++on_disk;
+    CHECK(on_disk == times.size());
+  }
+}
+
 TEST_CASE("cli: check prints the derived table", "[cli]") {
   const Result r = cohpack(std::string("check ") + COHPACK_SOURCE_DIR +
                            "/scenes/paper/hertz-coh-mono-R075.toml");
@@ -324,6 +366,8 @@ TEST_CASE("cli: a full disk exits 4, names the file and leaves the earlier resul
     after_it = {"summary.json", "analysis/rdf.csv", "analysis/coordination.csv"};
   }
   SECTION("at the first particle frame (a VTK file)") {
+    // 150 particles: a first frame well above open_in_paraview.py, written just before it.
+    opts += " --set particles.count=150";
     failing = "frames/particles_000000.vtp";
     before_it = {"scene.toml", "box.vtp", "open_in_paraview.py"};
     after_it = {"summary.json",

@@ -126,3 +126,36 @@ TEST_CASE("cli: sweep --slurm writes valid bash naming every scene once", "[cli]
   CHECK(text.find("#SBATCH --cpus-per-task=2\n") != std::string::npos);
   CHECK(text.find("--requeue") != std::string::npos);
 }
+
+TEST_CASE("cli: sweep --set changes every scene's runs, and its Slurm tasks'", "[cli][sweep]") {
+  const fs::path d = temp_dir("sweep_set");
+  fs::create_directories(d / "scenes");
+  write(d / "scenes", "a.toml", scene("set-a", 1, 0.01));
+  write(d / "scenes", "b.toml", scene("set-b", 2, 0.01));
+  const fs::path runs = d / "runs";
+  const Result r = run_cohpack("sweep " + (d / "scenes").string() + " --jobs 2 --runs " +
+                               runs.string() + " --set output.every=5e-3 --set run.t_end=0.015");
+  INFO(r.output);
+  REQUIRE(r.code == 0);
+  for (const char* name : {"set-a", "set-b"}) {
+    INFO(name);
+    const std::string resolved = slurp(runs / name / "scene.toml");
+    CHECK(resolved.find("every = 0.005") != std::string::npos);
+    CHECK(resolved.find("t_end = 0.015") != std::string::npos);
+    // Frames at 0, 5e-3, 1e-2 and the final one at 1.5e-2.
+    const std::string pvd = slurp(runs / name / "particles.pvd");
+    CHECK(std::count(pvd.begin(), pvd.end(), '\n') == 5 + 4);
+  }
+  // A bad override is refused before anything runs, naming the key.
+  const Result bad = run_cohpack("sweep " + (d / "scenes").string() + " --runs " +
+                                 (d / "runs2").string() + " --set output.every=-1");
+  CHECK(bad.code == 2);
+  CHECK(bad.output.find("output.every") != std::string::npos);
+  CHECK_FALSE(fs::exists(d / "runs2"));
+  // The Slurm tasks get the same overrides.
+  REQUIRE(run_cohpack("sweep " + (d / "scenes").string() + " --slurm " + (d / "job.sh").string() +
+                      " --set output.every=5e-3")
+              .code == 0);
+  CHECK(slurp(d / "job.sh").find("args+=(--set 'output.every=5e-3')") != std::string::npos);
+  REQUIRE(std::system(("bash -n " + (d / "job.sh").string()).c_str()) == 0);
+}

@@ -83,12 +83,12 @@ class OutputObserver : public RunObserver {
     if (need_particles) particles = particles_polydata(state, coordination, snap.time, snap.box);
     if (cfg_.frames) {
       const std::string rel = "frames/" + numbered("particles", snap.frame) + ".vtp";
-      write_vtp(particles, out_ / rel);
+      write_vtp(particles, out_ / rel, cfg_.vtk_encoding);
       particles_pvd_.add(snap.time, rel);
     }
     if (cfg_.contacts) {
       const std::string rel = "frames/" + numbered("contacts", snap.frame) + ".vtp";
-      write_vtp(contacts_polydata(state, contacts, snap.time), out_ / rel);
+      write_vtp(contacts_polydata(state, contacts, snap.time), out_ / rel, cfg_.vtk_encoding);
       contacts_pvd_.add(snap.time, rel);
     }
 
@@ -124,7 +124,7 @@ class OutputObserver : public RunObserver {
     ensure_directory(out_);
     if (series) {
       ensure_directory(out_ / "frames");
-      write_vtp(box_polydata(snap.box), out_ / "box.vtp");
+      write_vtp(box_polydata(snap.box), out_ / "box.vtp", cfg_.vtk_encoding);
       const double tube = 0.2 * snap.state->mean_radius();
       if (cfg_.frames)
         write_file_atomic(

@@ -224,11 +224,15 @@ vtkSmartPointer<vtkPolyData> box_polydata(const Box& box) {
   return pd;
 }
 
-void write_vtp(vtkPolyData* data, const std::filesystem::path& file) {
+void write_vtp(vtkPolyData* data, const std::filesystem::path& file, VtkEncoding encoding) {
   vtkNew<vtkXMLPolyDataWriter> w;
   w->SetInputData(data);
-  w->SetDataModeToAppended();
-  w->EncodeAppendedDataOff();  // raw binary
+  if (encoding == VtkEncoding::Inline) {
+    w->SetDataModeToBinary();
+  } else {
+    w->SetDataModeToAppended();
+    w->EncodeAppendedDataOff();
+  }
   w->SetCompressorTypeToZLib();
   w->SetHeaderTypeToUInt64();
   w->WriteToOutputStringOn();
@@ -284,7 +288,10 @@ std::string PvdSeries::xml(const std::vector<std::pair<double, std::string>>& en
 }
 
 void PvdSeries::add(double time, const std::string& relative_file) {
-  entries_.emplace_back(time, relative_file);
+  if (!entries_.empty() && entries_.back().second == relative_file)
+    entries_.back().first = time;  // the same file rewritten (a final frame on a frame step)
+  else
+    entries_.emplace_back(time, relative_file);
   write_file_atomic(file_, xml(entries_));
 }
 

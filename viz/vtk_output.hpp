@@ -9,6 +9,7 @@
 #include <vtkSmartPointer.h>
 
 #include "sim/neighbour_list.hpp"
+#include "sim/scene.hpp"
 #include "sim/state.hpp"
 #include "sim/system.hpp"
 
@@ -53,8 +54,12 @@ vtkSmartPointer<vtkPolyData> contacts_polydata(const State& state,
 // The six walls of the box as quads (8 points, 6 polygons), cell array wall (0..5).
 vtkSmartPointer<vtkPolyData> box_polydata(const Box& box);
 
-// Write a .vtp (XML, binary appended, zlib-compressed) atomically. Throws OutputError.
-void write_vtp(vtkPolyData* data, const std::filesystem::path& file);
+// Write a .vtp atomically, zlib-compressed: by default each array base64-encoded inside its
+// DataArray element (well-formed XML that any XML parser, and so every ParaView, reads); with
+// VtkEncoding::RawAppended as one raw binary block after the XML (see scene.hpp). Throws
+// OutputError.
+void write_vtp(vtkPolyData* data, const std::filesystem::path& file,
+               VtkEncoding encoding = VtkEncoding::Inline);
 // Read a .vtp. Throws InputError naming the file when it is missing or unreadable.
 vtkSmartPointer<vtkPolyData> read_vtp(const std::filesystem::path& file);
 
@@ -64,7 +69,8 @@ vtkSmartPointer<vtkPolyData> read_vtp(const std::filesystem::path& file);
 class PvdSeries {
  public:
   explicit PvdSeries(std::filesystem::path file) : file_(std::move(file)) {}
-  // Append a frame (path relative to the .pvd's folder) and rewrite the file. Throws OutputError.
+  // Append a frame (path relative to the .pvd's folder; the last entry again when it names the
+  // same file) and rewrite the file. Throws OutputError.
   void add(double time, const std::string& relative_file);
   // Replace every entry (a resumed run keeps the frames before its checkpoint) and rewrite.
   void reset(std::vector<std::pair<double, std::string>> entries);

@@ -1,7 +1,11 @@
 # Tests of viz/: VTK frames and series, headless renders (DISPLAY unset) and plots.
 file(GLOB COHPACK_VIZ_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 add_executable(cohpack_viz_tests main.cpp ${COHPACK_VIZ_TEST_SOURCES})
-# cohpack_viz brings VTK, libOSMesa, the OSMesa shim and -rdynamic (its usage requirements).
-target_link_libraries(cohpack_viz_tests PRIVATE cohpack_viz Catch2::Catch2)
+# cohpack_viz brings VTK, libOSMesa, the OSMesa shim and -rdynamic (its usage requirements);
+# expat parses the written XML as a reader other than the VTK that wrote it.
+find_package(EXPAT REQUIRED)
+target_link_libraries(cohpack_viz_tests PRIVATE cohpack_viz Catch2::Catch2 EXPAT::EXPAT)
+target_compile_definitions(cohpack_viz_tests PRIVATE COHPACK_BINARY="$<TARGET_FILE:cohpack>")
+add_dependencies(cohpack_viz_tests cohpack)
 include(Catch)
 catch_discover_tests(cohpack_viz_tests TEST_PREFIX "viz/")

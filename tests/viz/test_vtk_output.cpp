@@ -1,5 +1,5 @@
 // VTK frames read back with vtkXMLPolyDataReader: every array with the right values; contacts,
-// box, .pvd series; the file format (binary appended, zlib); read errors.
+// box, .pvd series; the file format (inline base64, zlib; or raw appended on request); read errors.
 #include <catch2/catch.hpp>
 #include <fstream>
 #include <sstream>
@@ -109,11 +109,13 @@ TEST_CASE("particle frame: every point array read back with its values", "[vtk]"
   CHECK(fd->GetArray("box")->GetComponent(0, 0) == 6e-4);
   CHECK(fd->GetArray("box")->GetComponent(2, 0) == 7e-4);
 
-  // Binary appended, zlib-compressed; no temporary file left beside it.
+  // Inline binary (base64 in each DataArray), zlib-compressed, no appended block; no temporary
+  // file left beside it.
   const std::string text = slurp(file);
   CHECK_THAT(text, Contains("compressor=\"vtkZLibDataCompressor\""));
-  CHECK_THAT(text, Contains("<AppendedData encoding=\"raw\">"));
-  CHECK_THAT(text, Contains("format=\"appended\""));
+  CHECK_THAT(text, Contains("format=\"binary\""));
+  CHECK(text.find("AppendedData") == std::string::npos);
+  CHECK(text.find("format=\"appended\"") == std::string::npos);
   int files = 0;
   for ([[maybe_unused]] const auto& e : std::filesystem::directory_iterator(file.parent_path()))
     ++files;
