@@ -16,11 +16,11 @@
 #
 # Inputs found while fuzzing go to BUILD/corpus (not committed); seeds are read from
 # tests/fuzz/corpus, scenes/ and tests/bad_scenes/. One process (the machine has 2 shared cores).
-# Needs only what scripts/setup.sh installs (clang, libclang-rt-14-dev; it is run first). CI runs
+# Needs only what scripts/setup.sh --fuzz installs (clang, libclang-rt-14-dev; it is run first). CI runs
 # `scripts/fuzz.sh 120` (.ci/run).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/setup.sh
+bash scripts/setup.sh --fuzz
 
 build="${COHPACK_FUZZ_BUILD:-build-fuzz}"
 cxx="${COHPACK_FUZZ_CXX:-}"

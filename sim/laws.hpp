@@ -1,5 +1,5 @@
 #pragma once
-// Contact laws (shared/physics/contact-models.md; paper Eqs. 5-12). Each law is a small pure
+// Contact laws (Tayeb et al., Eqs. 5-12, as LIGGGHTS 3.8 implements them). Each law is a small pure
 // function of the contact geometry, the relative kinematics, the pair parameters, the history
 // and dt. They are composed in exactly one place: ContactModel::evaluate (contact_model.hpp).
 //

@@ -1,4 +1,4 @@
-// Each contact law alone, against numbers computed by hand (shared/physics/contact-models.md),
+// Each contact law alone, against numbers computed by hand from the laws' equations (sim/laws.hpp),
 // and action = reaction for every composition of the laws in ContactModel.
 #include <catch2/catch.hpp>
 

@@ -66,14 +66,10 @@ TEST_CASE("report: the built-in paper tables hold Tables 2-7", "[report]") {
   CHECK(paper_case(t, K, false, D::Gaussian, 120).net_force->value == 2.48e-6);
 }
 
-// Every number against the paper's own markdown tables (when the shared folder is there).
+// Every number against the paper's Tables 2-7 as printed (data/paper/tables-as-printed.md).
 TEST_CASE("report: the paper tables match the paper, number by number", "[report]") {
-  const fs::path paper =
-      fs::path(COHPACK_SOURCE_DIR) / ".." / "shared" / "paper" / "cohesive-packing-paper.md";
-  if (!fs::exists(paper)) {
-    WARN("no " << paper << ": skipped");
-    return;
-  }
+  const fs::path paper = fs::path(COHPACK_SOURCE_DIR) / "data" / "paper" / "tables-as-printed.md";
+  REQUIRE(fs::is_regular_file(paper));
   const PaperTables t = builtin_paper_tables();
   const std::string md = slurp(paper);
   const std::regex row_re(R"(^\| (\d+)μm \|(.*)\|\s*$)");

@@ -11,7 +11,7 @@
 
 namespace cohpack::viz {
 
-// The run's outputs under out_dir, frame by frame (names as in shared/design.md):
+// The run's outputs under out_dir, frame by frame (README.md lists them):
 //   frames/particles_NNNNNN.vtp + particles.pvd   ([output] frames)
 //   frames/contacts_NNNNNN.vtp  + contacts.pvd    ([output] contacts)
 //   box.vtp (with frames or contacts), open_in_paraview.py (with frames)
