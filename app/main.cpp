@@ -65,6 +65,36 @@ class ConsoleObserver : public RunObserver {
   std::ostream* log_;
 };
 
+// A fresh run writes its log and time series beside the earlier run's (.NAME.tmpPID) and renames
+// them into place once it has started cleanly (its first frame and first sample written), so a
+// re-run that fails at the start (exit 4) leaves the earlier series whole; if it never gets
+// there, the temporaries are removed.
+class FreshStart : public RunObserver {
+ public:
+  explicit FreshStart(std::vector<std::filesystem::path> files) : files_(std::move(files)) {}
+  FreshStart(const FreshStart&) = delete;
+  FreshStart& operator=(const FreshStart&) = delete;
+  ~FreshStart() override {
+    if (started_) return;
+    std::error_code ec;
+    for (const auto& f : files_) std::filesystem::remove(temp_beside(f), ec);
+  }
+  static std::filesystem::path aside(const std::filesystem::path& f) { return temp_beside(f); }
+  void on_sample(const Sample&) override {
+    if (started_) return;
+    started_ = true;
+    for (const auto& f : files_) {
+      std::error_code ec;
+      std::filesystem::rename(temp_beside(f), f, ec);
+      if (ec) throw OutputError("cannot write " + f.string() + ": " + ec.message());
+    }
+  }
+
+ private:
+  std::vector<std::filesystem::path> files_;
+  bool started_ = false;
+};
+
 // An output folder holding another run's results is left alone unless --force: a re-run of the
 // same run (same run.name) overwrites its own outputs.
 void refuse_foreign_results(const std::filesystem::path& out, const std::string& name, bool force) {
@@ -208,13 +238,20 @@ int cmd_run(const RunRequest& req) {
     std::error_code ec;
     std::filesystem::remove(out / "checkpoint.bin", ec);
   }
-  std::ofstream log(out / "log.txt", resuming ? std::ios::app : std::ios::trunc);
+  FreshStart fresh(
+      resuming ? std::vector<std::filesystem::path>{}
+               : std::vector<std::filesystem::path>{out / "log.txt", out / "timeseries.csv"});
+  const auto where = [&](const char* name) {
+    return resuming ? out / name : FreshStart::aside(out / name);
+  };
+  std::ofstream log(where("log.txt"), resuming ? std::ios::app : std::ios::trunc);
   ConsoleObserver console(log ? &log : nullptr);
-  TimeSeriesWriter timeseries(out / "timeseries.csv");
+  TimeSeriesWriter timeseries(out / "timeseries.csv", where("timeseries.csv"));
   ObserverList observers;
   observers.add(&console);
   observers.add(&timeseries);
   observers.add(outputs.get());
+  observers.add(&fresh);  // last: after the first frame and sample were written
   {
     char buf[256];
     std::snprintf(buf, sizeof buf,

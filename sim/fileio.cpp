@@ -16,16 +16,6 @@ namespace {
   throw OutputError("cannot write " + path.string() + ": " + why);
 }
 
-// The temporary beside `path`: same folder (so the rename stays on one file system), hidden, and
-// unique to the process.
-std::filesystem::path temp_beside(const std::filesystem::path& path) {
-  std::string name(1, '.');
-  name += path.filename().string();
-  name += ".tmp";
-  name += std::to_string(getpid());
-  return path.parent_path() / name;
-}
-
 // Removes the temporary unless the rename succeeded (also when the writer throws).
 struct TempGuard {
   std::filesystem::path tmp;
@@ -38,6 +28,15 @@ struct TempGuard {
 };
 
 }  // namespace
+
+// Same folder (so the rename stays on one file system), hidden, and unique to the process.
+std::filesystem::path temp_beside(const std::filesystem::path& path) {
+  std::string name(1, '.');
+  name += path.filename().string();
+  name += ".tmp";
+  name += std::to_string(getpid());
+  return path.parent_path() / name;
+}
 
 void write_file_atomic(const std::filesystem::path& path, const std::string& content) {
   TempGuard guard{temp_beside(path)};

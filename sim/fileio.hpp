@@ -30,6 +30,9 @@ void write_file_atomic(const std::filesystem::path& path,
                        const std::function<void(std::ostream&)>& writer);
 void write_file_atomic(const std::filesystem::path& path, const std::string& content);
 
+// The temporary beside `path` that write_file_atomic uses: same folder, hidden, .NAME.tmpPID.
+std::filesystem::path temp_beside(const std::filesystem::path& path);
+
 // Create a folder (and its parents), or throw OutputError naming it.
 void ensure_directory(const std::filesystem::path& dir);
 

@@ -227,7 +227,9 @@ const char* const kTimeSeriesHeader =
     "cohesion_work,total,mean_speed,contacts,coordination,bed_height\n";
 }
 
-TimeSeriesWriter::TimeSeriesWriter(const std::filesystem::path& file) : file_(file) {}
+TimeSeriesWriter::TimeSeriesWriter(const std::filesystem::path& file,
+                                   const std::filesystem::path& write_to)
+    : file_(file), write_to_(write_to.empty() ? file : write_to) {}
 
 void TimeSeriesWriter::on_resume(const ResumePoint& r) {
   // Keep the header and the regular rows up to the checkpoint; later rows (and a row written
@@ -256,7 +258,7 @@ void TimeSeriesWriter::on_resume(const ResumePoint& r) {
 
 void TimeSeriesWriter::on_sample(const Sample& s) {
   if (!out_) {
-    out_ = std::make_unique<std::ofstream>(file_, std::ios::trunc);
+    out_ = std::make_unique<std::ofstream>(write_to_, std::ios::trunc);
     if (!*out_) throw OutputError("cannot write " + file_.string());
     *out_ << kTimeSeriesHeader;
   }

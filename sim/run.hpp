@@ -112,14 +112,17 @@ class ObserverList : public RunObserver {
 // Writes OUT/timeseries.csv, one flushed row per sample (a stopped run keeps every row so far;
 // a killed one may leave a cut last line, which a resume drops). A fresh run starts the file at
 // its first sample; a resumed one keeps the regular rows up to the checkpoint and appends.
+// A fresh run's rows can go to another file (`write_to`, renamed to `file` by its owner once the
+// run has started); messages always name `file`.
 class TimeSeriesWriter : public RunObserver {
  public:
-  explicit TimeSeriesWriter(const std::filesystem::path& file);
+  explicit TimeSeriesWriter(const std::filesystem::path& file,
+                            const std::filesystem::path& write_to = {});
   void on_resume(const ResumePoint& r) override;
   void on_sample(const Sample& s) override;
 
  private:
-  std::filesystem::path file_;
+  std::filesystem::path file_, write_to_;
   std::unique_ptr<std::ofstream> out_;
 };
 

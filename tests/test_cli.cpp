@@ -370,7 +370,10 @@ TEST_CASE("cli: a full disk exits 4, names the file and leaves the earlier resul
     opts += " --set particles.count=150";
     failing = "frames/particles_000000.vtp";
     before_it = {"scene.toml", "box.vtp", "open_in_paraview.py"};
+    // The re-run failed before it had started: the earlier log and series stay whole.
     after_it = {"summary.json",
+                "timeseries.csv",
+                "log.txt",
                 "final_state.csv",
                 "frames/particles_000001.vtp",
                 "frames/contacts_000000.vtp",

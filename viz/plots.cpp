@@ -202,8 +202,12 @@ void write_analysis_plots(const analysis::Analysis& a, const std::filesystem::pa
     s.y = r.g;
     PlotSpec p;
     p.title = "Radial distribution function";
-    std::snprintf(note, sizeof note, "%zu particles in the bed, mean diameter %.4g µm", r.particles,
-                  r.mean_diameter * 1e6);
+    // The references are the particles centred below the bed height H (README: porosity.bulk);
+    // a particle resting on top of the surface can lie above it.
+    std::snprintf(note, sizeof note,
+                  "%zu of %zu particles as references (centres below the bed height), mean "
+                  "diameter %.4g µm",
+                  r.particles, a.particles, r.mean_diameter * 1e6);
     p.note = note;
     p.x_title = "r / mean diameter [-]";
     p.y_title = "g(r) [-]";
