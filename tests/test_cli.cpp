@@ -85,6 +85,12 @@ fs::path temp_dir(const std::string& name) {
   return d;
 }
 
+std::string shell_quote_for_test(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
 // A tiny, fast scene: 30 soft spheres falling a short way.
 std::string tiny_scene(const std::string& extra_run = "") {
   return R"([run]
@@ -420,6 +426,85 @@ TEST_CASE("cli: a full disk exits 4, names the file and leaves the earlier resul
     CHECK(fs::path(name).filename().string().front() != '.');
   }
   CHECK(after.size() == before.size());
+}
+
+// `script` in a shell of its own mount namespace (root: unshare --mount; otherwise a user
+// namespace mapping us to root), so it can mount a small tmpfs that vanishes with it.
+int in_mount_namespace(const std::string& script, std::string& output) {
+  const fs::path f = fs::temp_directory_path() / ("cohpack_ns_" + std::to_string(getpid()) + ".sh");
+  std::ofstream(f) << script;
+  const std::string unshare =
+      getuid() == 0 ? "unshare --mount" : "unshare --user --map-root-user --mount";
+  FILE* pipe = popen((unshare + " sh " + f.string() + " 2>&1").c_str(), "r");
+  REQUIRE(pipe);
+  std::array<char, 4096> buf;
+  while (std::fgets(buf.data(), int(buf.size()), pipe)) output += buf.data();
+  const int status = pclose(pipe);
+  fs::remove(f);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+TEST_CASE("cli: a run on a really full disk (a small tmpfs) exits 4 and leaves every file whole",
+          "[cli]") {
+  const fs::path d = temp_dir("tmpfs");
+  const fs::path scene =
+      write(d, "tiny.toml",
+            tiny_scene() + "\n[output]\nevery = 2e-4\nsnapshots = false\ncheckpoint_every = 0\n");
+  // How many bytes are left free when the second run starts: with today's files it fails at
+  // scene.toml, box.vtp, the 9th particle frame and the plots' CSVs (files are replaced one at a
+  // time, so ~48 KB free let the whole run through).
+  const long free_bytes = GENERATE(0L, 4096L, 16384L, 32768L);
+  CAPTURE(free_bytes);
+  const fs::path disk = d / "disk";
+  fs::create_directories(disk);
+  std::string output;
+  const std::string q = shell_quote_for_test(COHPACK_BINARY);
+  const std::string script =
+      "set -e\n"
+      "mount -t tmpfs -o size=4m tmpfs " +
+      disk.string() + "\n" + q + " run " + scene.string() + " --out " + (disk / "out").string() +
+      " > /dev/null\n" + "cp -a " + (disk / "out").string() + " " + (d / "before").string() + "\n" +
+      "avail=$(df --output=avail -B1 " + disk.string() + " | tail -1)\n" + "fill=$((avail - " +
+      std::to_string(free_bytes) + "))\n" + "if [ $fill -gt 0 ]; then head -c $fill /dev/zero > " +
+      (disk / "filler").string() +
+      " 2>/dev/null || true; fi\n"
+      "set +e\n" +
+      q + " run " + scene.string() + " --set run.seed=4 --out " + (disk / "out").string() +
+      "\necho \"exit=$?\"\n"
+      "cp -a " +
+      (disk / "out").string() + " " + (d / "after").string() + "\n";
+  const int rc = in_mount_namespace(script, output);
+  INFO(output);
+  REQUIRE(rc == 0);
+  CHECK(output.find("exit=4") != std::string::npos);
+  CHECK(output.find("error: cannot write " + (disk / "out").string()) != std::string::npos);
+  CHECK(output.find("No space left on device") != std::string::npos);
+  const auto before = files_under(d / "before");
+  const auto after = files_under(d / "after");
+  REQUIRE(before.count("summary.json"));
+  for (const auto& [name, content] : before) {
+    INFO(name);
+    REQUIRE(after.count(name) == 1);  // nothing lost
+    CHECK(after.at(name).size() > 0);
+  }
+  for (const auto& [name, content] : after) {
+    INFO(name);
+    CHECK(fs::path(name).filename().string().front() != '.');  // no temporary left
+    const std::string ext = fs::path(name).extension().string();
+    // Each file is its earlier content or a whole new one: .pvd series end their XML and list
+    // only frames that exist; the final state has a row per particle.
+    if (ext == ".pvd") {
+      CHECK(content.find("</VTKFile>") != std::string::npos);
+      for (std::size_t at = 0; (at = content.find("file=\"", at)) != std::string::npos;) {
+        at += 6;
+        const std::string f = content.substr(at, content.find('"', at) - at);
+        CHECK(after.count(f) == 1);
+      }
+    }
+    if (ext == ".vtp") CHECK(content.find("</VTKFile>") != std::string::npos);
+    if (name == "final_state.csv") CHECK(std::count(content.begin(), content.end(), '\n') == 31);
+    if (name == "summary.json") CHECK(content == before.at(name));
+  }
 }
 
 TEST_CASE("cli: analyze recomputes a run's analysis from its final state", "[cli]") {
