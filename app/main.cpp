@@ -11,14 +11,14 @@
 #include <toml++/toml.h>
 #include <CLI/CLI.hpp>
 
+#include "campaign/report.hpp"
+#include "campaign/sweep.hpp"
 #include "sim/analysis.hpp"
 #include "sim/check.hpp"
 #include "sim/checkpoint.hpp"
 #include "sim/fileio.hpp"
-#include "sim/report.hpp"
 #include "sim/run.hpp"
 #include "sim/state_io.hpp"
-#include "sim/sweep.hpp"
 #include "viz/report_figures.hpp"
 #include "viz/viz.hpp"
 
@@ -427,7 +427,8 @@ int cmd_analyze(const std::string& state, bool json, const std::string& box_arg,
 }  // namespace
 
 // `cohpack report SCENES... [--runs DIR] -o REPORT_DIR [--paper-tables CSV]`: the paper's
-// Tables 2-7 and Figures 5-14 from a campaign's finished runs (sim/report, viz/report_figures).
+// Tables 2-7 and Figures 5-14 from a campaign's finished runs (campaign/report,
+// viz/report_figures).
 namespace {
 
 struct ReportRequest {

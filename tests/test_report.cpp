@@ -1,4 +1,4 @@
-// `cohpack report` (sim/report): the paper's numbers as typed in, case matching by scene
+// `cohpack report` (campaign/report): the paper's numbers as typed in, case matching by scene
 // parameters, run status, bad input, and the trends of the discussion.
 #include <filesystem>
 #include <fstream>
@@ -11,7 +11,7 @@
 
 #include "report_helpers.hpp"
 #include "sim/fileio.hpp"
-#include "sim/report.hpp"
+#include "campaign/report.hpp"
 
 using namespace cohpack;
 using namespace cohpack::report;

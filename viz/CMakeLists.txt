@@ -53,7 +53,8 @@ target_compile_features(cohpack_viz PUBLIC cxx_std_20)  # std::span in the heade
 target_include_directories(cohpack_viz SYSTEM PRIVATE ${COHPACK_OSMESA_INCLUDE_DIR})
 target_link_libraries(cohpack_viz
   # PUBLIC: the headers use vtkSmartPointer/vtkPolyData/vtkImageData; tests read .vtp and .png.
-  PUBLIC cohpack_sim VTK::CommonCore VTK::CommonDataModel VTK::IOXML VTK::IOImage
+  # cohpack_campaign: report_figures draws the report's figure plans.
+  PUBLIC cohpack_sim cohpack_campaign VTK::CommonCore VTK::CommonDataModel VTK::IOXML VTK::IOImage
   PRIVATE VTK::CommonExecutionModel VTK::FiltersSources
     VTK::RenderingCore VTK::RenderingOpenGL2 VTK::RenderingAnnotation VTK::RenderingFreeType
     VTK::RenderingContext2D VTK::RenderingContextOpenGL2 VTK::ChartsCore VTK::ViewsContext2D

@@ -1,10 +1,10 @@
 #pragma once
 // The figures of `cohpack report` (the paper's Figures 5-14 from a campaign's runs): renders the
-// plans of sim/report (report::figure_plans) with the plotting code of viz/plots.
+// plans of campaign/report (report::figure_plans) with the plotting code of viz/plots.
 #include <filesystem>
 #include <vector>
 
-#include "sim/report.hpp"
+#include "campaign/report.hpp"
 
 namespace cohpack::viz {
 

@@ -6,7 +6,7 @@
 #include "helpers.hpp"
 #include "sim/analysis.hpp"
 #include "sim/fileio.hpp"
-#include "sim/report.hpp"
+#include "campaign/report.hpp"
 #include "sim/run.hpp"
 #include "viz/plots.hpp"
 #include "viz/report_figures.hpp"

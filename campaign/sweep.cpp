@@ -1,4 +1,4 @@
-#include "sim/sweep.hpp"
+#include "campaign/sweep.hpp"
 
 #include <fcntl.h>
 #include <signal.h>

@@ -1,6 +1,6 @@
 // `cohpack report`: collection of a campaign's runs, the paper's tables, results.csv, the figure
-// plans, the generated discussion and REPORT.md (see sim/report.hpp).
-#include "sim/report.hpp"
+// plans, the generated discussion and REPORT.md (see campaign/report.hpp).
+#include "campaign/report.hpp"
 
 #include <algorithm>
 #include <array>
