@@ -4,6 +4,8 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <string>
+#include <vector>
 
 #include <vtkActor.h>
 #include <vtkCamera.h>
@@ -55,6 +57,63 @@ void colormap_rgb(double s, double rgb[3]) {
   const std::size_t k = std::min<std::size_t>(std::size_t(s), stops.size() - 2);
   const double u = s - double(k);
   for (int c = 0; c < 3; ++c) rgb[c] = (1 - u) * stops[k][c] + u * stops[k + 1][c];
+}
+
+namespace {
+std::string printf_double(const std::string& format, double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, format.c_str(), v == 0 ? 0.0 : v);  // no "-0"
+  return buf;
+}
+
+// The smallest of 1, 2, 2.5, 5 x 10^k that is at least `raw`.
+double nice_step(double raw) {
+  const double p = std::pow(10.0, std::floor(std::log10(raw)));
+  for (double m : {1.0, 2.0, 2.5, 5.0})
+    if (m * p >= raw * (1 - 1e-12)) return m * p;
+  return 10 * p;
+}
+}  // namespace
+
+ColourBarLabels colour_bar_labels(double lo, double hi, bool integer, int max_labels) {
+  ColourBarLabels out;
+  if (!(std::isfinite(lo) && std::isfinite(hi))) return out;
+  if (hi < lo) std::swap(lo, hi);
+  if (hi == lo) {
+    out.values = {lo};
+    out.format = integer ? "%.0f" : "%.6g";
+    out.labels = {printf_double(out.format, lo)};
+    out.title_note = "constant";
+    return out;
+  }
+  max_labels = std::max(max_labels, 2);
+  double step = nice_step((hi - lo) / double(max_labels - 1));
+  if (integer) step = std::max(1.0, std::ceil(step));
+  // Offsets from a round reference when the range is narrow against its values.
+  const bool offset = !integer && (hi - lo) < 0.01 * std::max(std::abs(lo), std::abs(hi));
+  if (offset) {
+    const double coarse = nice_step(hi - lo) * 10;  // a round value at or below lo, few digits
+    out.reference = std::floor(lo / coarse) * coarse;
+    out.title_note = "value - " + printf_double("%.8g", out.reference);
+  }
+  const double first = std::ceil((lo - out.reference) / step - 1e-9) * step + out.reference;
+  for (int k = 0;; ++k) {
+    const double v = first + double(k) * step;
+    if (v > hi + 1e-9 * step) break;
+    out.values.push_back(v);
+  }
+  if (out.values.empty()) out.values = {lo, hi};
+  // The fewest significant digits (at least 2) with which no two labels read alike.
+  for (int digits = integer ? 0 : 2; digits <= 17; ++digits) {
+    out.format = integer ? "%.0f" : (offset ? "%+." : "%.") + std::to_string(digits) + "g";
+    out.labels.clear();
+    for (double v : out.values) out.labels.push_back(printf_double(out.format, v - out.reference));
+    bool distinct = true;
+    for (std::size_t k = 1; k < out.labels.size(); ++k)
+      distinct = distinct && out.labels[k] != out.labels[k - 1];
+    if (distinct || integer) break;
+  }
+  return out;
 }
 
 namespace {
@@ -144,6 +203,7 @@ vtkSmartPointer<vtkImageData> render_particles_image(vtkPolyData* particles, con
   // Colour range: the array's range in this frame (magnitude for vectors).
   double range[2] = {0, 1};
   if (n > 0) array->GetRange(range, array->GetNumberOfComponents() > 1 ? -1 : 0);
+  const double data_range[2] = {range[0], range[1]};
   if (!(range[1] > range[0])) {
     const double pad = range[0] != 0 ? 0.05 * std::abs(range[0]) : 1.0;
     range[0] -= pad;
@@ -200,18 +260,28 @@ vtkSmartPointer<vtkImageData> render_particles_image(vtkPolyData* particles, con
   // and the title written upwards beside it.
   const double font_scale = std::clamp(o.height / 900.0, 0.5, 3.0);
   const std::string unit = array_unit(o.color_by);
+  const ColourBarLabels labels =
+      n > 0 ? colour_bar_labels(data_range[0], data_range[1], is_integer_array(array))
+            : ColourBarLabels{};
   const std::string title = o.color_by + (unit.empty() ? "" : " [" + unit + "]") +
-                            (array->GetNumberOfComponents() > 1 ? " (magnitude)" : "");
+                            (array->GetNumberOfComponents() > 1 ? " (magnitude)" : "") +
+                            (labels.title_note.empty() ? "" : "\n(" + labels.title_note + ")");
   vtkNew<vtkRenderer> strip;
   strip->SetViewport(kSceneWidth, 0, 1, 1);
   strip->SetBackground(1, 1, 1);
   ctx.window()->AddRenderer(strip);
   vtkNew<vtkScalarBarActor> bar;
-  bar->SetLookupTable(lut);
-  bar->SetNumberOfLabels(5);
-  bar->SetLabelFormat(is_integer_array(array) ? "%.0f" : "%.3g");
+  // The labels at colour_bar_labels' values, with its format; for offsets the bar's own table
+  // spans value - reference (the colours are the same).
+  const vtkSmartPointer<vtkLookupTable> bar_lut =
+      make_lut(range[0] - labels.reference, range[1] - labels.reference);
+  bar->SetLookupTable(bar_lut);
+  vtkNew<vtkDoubleArray> at;
+  for (double v : labels.values) at->InsertNextValue(v - labels.reference);
+  bar->SetUseCustomLabels(true);
+  bar->SetCustomLabels(at);
+  bar->SetLabelFormat(labels.format.empty() ? "%.3g" : labels.format.c_str());
   bar->SetOrientationToVertical();
-  bar->DrawTickLabelsOn();
   bar->GetPositionCoordinate()->SetCoordinateSystemToNormalizedViewport();
   bar->GetPositionCoordinate()->SetValue(0.22, 0.1);
   bar->SetWidth(0.7);

@@ -25,6 +25,20 @@ struct RenderOptions {
   std::string caption;             // text at the top left; empty: "t = ... s   N = ..."
 };
 
+// The labels of a colour bar over [lo, hi]: "nice" round values (steps of 1, 2, 2.5 or 5 x 10^k)
+// written with just enough digits that no two read alike. A narrow range (its width under 1% of
+// its magnitude) is labelled as offsets from a round reference, named in `title_note` ("value -
+// 1.36e-07"), so 1.3600e-07..1.3607e-07 does not read as five times "1.36e-07". A constant
+// (lo == hi) gets its one value. Integer arrays get integer ticks only.
+struct ColourBarLabels {
+  std::vector<double> values;       // where each label sits, in [lo, hi], increasing
+  std::vector<std::string> labels;  // the text at each: format applied to value - reference
+  std::string format;               // the printf format of every label ("%.3g", "%+.2g", ...)
+  double reference = 0;             // subtracted from the values before printing
+  std::string title_note;           // added to the title ("" when the labels are the values)
+};
+ColourBarLabels colour_bar_labels(double lo, double hi, bool integer, int max_labels = 6);
+
 // The viridis colour of a value in [0, 1] (the colour map of the renders), RGB in [0, 1].
 void colormap_rgb(double s, double rgb[3]);
 

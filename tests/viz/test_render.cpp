@@ -169,3 +169,60 @@ TEST_CASE("render: an empty bed is just the box", "[render]") {
       viz::render_particles_image(viz::particles_polydata(State{}, {}, 0, box), box, o);
   CHECK(vizt::size_of(img) == std::array<int, 2>{200, 150});
 }
+
+TEST_CASE("colour-bar labels: distinct and round for any range, one value for a constant",
+          "[render]") {
+  const auto distinct = [](const viz::ColourBarLabels& l) {
+    for (std::size_t k = 1; k < l.labels.size(); ++k)
+      if (l.labels[k] == l.labels[k - 1] || !(l.values[k] > l.values[k - 1])) return false;
+    return true;
+  };
+  SECTION("0..1: 0, 0.2, ..., 1") {
+    const auto l = viz::colour_bar_labels(0, 1, false);
+    CHECK(l.labels == std::vector<std::string>{"0", "0.2", "0.4", "0.6", "0.8", "1"});
+    CHECK(l.title_note.empty());
+  }
+  SECTION("a 0.5% range (a bed at rest coloured by its weight) reads as offsets") {
+    // The old bar printed 1.37e-07, 1.37e-07, 1.36e-07, 1.36e-07, 1.36e-07 here.
+    const double lo = 1.3600e-7, hi = 1.3668e-7;
+    const auto l = viz::colour_bar_labels(lo, hi, false);
+    INFO(l.title_note);
+    REQUIRE(l.labels.size() >= 3);
+    CHECK(distinct(l));
+    CHECK(l.values.front() >= lo);
+    CHECK(l.values.back() <= hi);
+    CHECK_FALSE(l.title_note.empty());
+    CHECK(l.title_note.rfind("value - ", 0) == 0);
+    // label = value - reference, both as printed.
+    const double ref = std::stod(l.title_note.substr(8));
+    for (std::size_t k = 0; k < l.values.size(); ++k)
+      CHECK(std::stod(l.labels[k]) == Approx(l.values[k] - ref).margin(1e-3 * (hi - lo)));
+  }
+  SECTION("a constant array: its one value") {
+    const auto l = viz::colour_bar_labels(2.5e-7, 2.5e-7, false);
+    CHECK(l.labels == std::vector<std::string>{"2.5e-07"});
+    CHECK(l.title_note == "constant");
+    const auto z = viz::colour_bar_labels(0, 0, false);
+    CHECK(z.labels == std::vector<std::string>{"0"});
+  }
+  SECTION("integers: whole ticks only") {
+    const auto l = viz::colour_bar_labels(0, 12, true);
+    CHECK(distinct(l));
+    for (const std::string& s : l.labels) CHECK(s.find('.') == std::string::npos);
+    const auto small = viz::colour_bar_labels(1, 3, true);
+    CHECK(small.labels == std::vector<std::string>{"1", "2", "3"});
+  }
+  SECTION("many ranges: always 2-6 distinct labels inside the range") {
+    for (double lo : {-3e-5, -1.0, 0.0, 1e-9, 7.0, 123456.0})
+      for (double w : {1e-12, 1e-6, 3e-3, 0.37, 1.0, 5e4}) {
+        const double hi = lo + w * (lo == 0 ? 1 : std::abs(lo));
+        const auto l = viz::colour_bar_labels(lo, hi, false);
+        INFO(lo << " .. " << hi);
+        CHECK(l.labels.size() >= 2);
+        CHECK(l.labels.size() <= 6);
+        CHECK(distinct(l));
+        CHECK(l.values.front() >= lo - 1e-9 * (hi - lo));
+        CHECK(l.values.back() <= hi + 1e-9 * (hi - lo));
+      }
+  }
+}
