@@ -521,6 +521,41 @@ std::vector<double> normal_force_magnitudes(const std::vector<ContactRecord>& co
   return f;
 }
 
+std::vector<double> net_normal_forces(const std::vector<ContactRecord>& contacts,
+                                      bool include_walls) {
+  std::vector<double> f;
+  for (const ContactRecord& c : contacts) {
+    if (!(c.d > 0)) continue;
+    if (c.j < 0 && !include_walls) continue;
+    f.push_back(c.F_n - c.F_coh);
+  }
+  return f;
+}
+
+ForceNetworkSplit force_network_split(const std::vector<double>& net_normal) {
+  ForceNetworkSplit out;
+  double load = 0;
+  for (double f : net_normal) {
+    if (f > 0) {
+      ++out.compressive;
+      load += f;
+    } else if (f < 0) {
+      ++out.tensile;
+    }
+  }
+  if (out.compressive == 0) return out;
+  out.mean_compressive = load / double(out.compressive);
+  double strong_load = 0;
+  for (double f : net_normal)
+    if (f > out.mean_compressive) {
+      ++out.strong;
+      strong_load += f;
+    }
+  out.strong_fraction_contacts = double(out.strong) / double(out.compressive);
+  out.strong_fraction_load = strong_load / load;
+  return out;
+}
+
 Histogram normalised_histogram(const std::vector<double>& f, std::size_t bins, double x_max) {
   const std::optional<double> mean = mean_of(f);
   if (!mean || !(*mean > 0)) return {};
@@ -585,7 +620,12 @@ Analysis analyze(const State& s, const std::vector<ContactRecord>* contacts, con
     a.contact_count = a.normal_force.size();
     a.normal_force_mean = mean_of(a.normal_force);
     a.normal_force_histogram = histogram_from_zero(a.normal_force, o.force_bins);
-    a.normal_force_pdf = normalised_histogram(a.normal_force, o.force_bins, o.pdf_x_max);
+    a.net_normal = net_normal_forces(*contacts, o.contact_force_include_walls);
+    a.network = force_network_split(a.net_normal);
+    std::vector<double> compressive;
+    for (double f : a.net_normal)
+      if (f > 0) compressive.push_back(f);
+    a.normal_force_pdf = normalised_histogram(compressive, o.force_bins, o.pdf_x_max);
   } else {
     a.contact_forces_known = false;
     a.contact_count =
@@ -642,6 +682,19 @@ nlohmann::json to_json(const Analysis& a) {
       {"source", a.contact_forces_known ? "contacts" : "geometry"},
       {"definition",
        "|F_n - F_coh| (normal law + SJKR/vdW attraction) of the touching (d > 0) contacts"}};
+  if (a.contact_forces_known) {
+    const ForceNetworkSplit& w = a.network;
+    out["contact_force"]["compressive"] = w.compressive;
+    out["contact_force"]["tensile"] = w.tensile;
+    out["contact_force"]["mean_compressive"] = w.mean_compressive;
+    out["contact_force"]["strong"] = w.strong;
+    out["contact_force"]["strong_fraction_contacts"] = w.strong_fraction_contacts;
+    out["contact_force"]["strong_fraction_load"] = w.strong_fraction_load;
+    out["contact_force"]["network_definition"] =
+        "net normal force f = F_n - F_coh (compression > 0); strong: f above the mean "
+        "compressive force; fractions of the compressive contacts and of their load; "
+        "contact_force_pdf.csv: P(f/<f>) of the compressive contacts";
+  }
   std::optional<double> peak;
   double gmax = 0;
   for (std::size_t k = 0; k < a.rdf.g.size(); ++k)

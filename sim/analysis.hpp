@@ -17,7 +17,10 @@
 // - net contact force of i: |State::f_i| (every force but gravity); at rest |F| = m g.
 // - pair normal force of a contact: |F_n - F_coh|, the normal component of the contact force
 //   (normal law + SJKR/vdW attraction), touching contacts (d > 0) only, walls excluded by
-//   default (AnalysisOptions::contact_force_include_walls). P(f/<f>) is its density in f/<f>.
+//   default (AnalysisOptions::contact_force_include_walls).
+// - net normal force (the load a contact carries): F_n - F_coh signed, compression > 0; the
+//   strong network: compressive contacts above the mean compressive force; P(f/<f>) is the
+//   density of f/<f> over the compressive contacts (tensile ones counted apart).
 #include <cstddef>
 #include <filesystem>
 #include <optional>
@@ -160,6 +163,23 @@ std::vector<double> net_contact_force_magnitudes(const State& s);
 // |F_n - F_coh| of the touching (d > 0) contacts; wall contacts (j < 0) only if include_walls [N].
 std::vector<double> normal_force_magnitudes(const std::vector<ContactRecord>& contacts,
                                             bool include_walls);
+// The load a contact carries, F_n - F_coh (normal law minus SJKR/vdW attraction; compression
+// > 0, tension < 0), of the touching (d > 0) contacts; wall contacts (j < 0) only if
+// include_walls [N]. At a touching vdW pair F_n is mostly elastic repulsion balancing the
+// attraction at h_min, which is why F_n alone is not the load.
+std::vector<double> net_normal_forces(const std::vector<ContactRecord>& contacts,
+                                      bool include_walls);
+
+// The strong/weak split of the compressive contacts (f > 0): strong ones carry more than the
+// mean compressive force <f>.
+struct ForceNetworkSplit {
+  std::size_t compressive = 0, tensile = 0, strong = 0;  // contacts
+  double mean_compressive = 0;                           // <f> over f > 0 [N]
+  double strong_fraction_contacts = 0;                   // strong / compressive
+  double strong_fraction_load = 0;                       // sum of strong f / sum of all f > 0
+};
+ForceNetworkSplit force_network_split(const std::vector<double>& net_normal);
+
 // Histogram of f / <f> over [0, x_max] (x_max <= 0: the largest f/<f>); density() is P(f/<f>).
 // Empty (no bins) when there are no forces or <f> = 0.
 Histogram normalised_histogram(const std::vector<double>& f, std::size_t bins, double x_max = 0);
@@ -214,7 +234,9 @@ struct Analysis {
   std::optional<double> normal_force_mean;  // [N]
   std::size_t contact_count = 0;            // contacts in normal_force (or geometric count)
   Histogram normal_force_histogram;         // [N]
-  Histogram normal_force_pdf;               // f/<f>; density() = P(f/<f>)
+  std::vector<double> net_normal;           // F_n - F_coh per touching contact, signed [N]
+  ForceNetworkSplit network;                // of net_normal
+  Histogram normal_force_pdf;               // compressive f/<f>; density() = P(f/<f>)
   std::string note;                         // e.g. why pair forces are missing
 };
 

@@ -415,6 +415,45 @@ TEST_CASE("pair normal forces: touching only, walls by flag, P(f/<f>)", "[analys
   CHECK_THAT(j["contact_force"]["mean_normal"].get<double>(), WithinRel(8e-6 / 3, 1e-12));
 }
 
+TEST_CASE("net normal force: signed load, tensile apart, the strong network", "[analysis]") {
+  std::vector<ContactRecord> c;
+  const auto rec = [](std::int32_t j, double F_n, double F_coh, double d) {
+    return ContactRecord{0, j, Vec3::Zero(), Vec3::UnitZ(), F_n, Vec3::Zero(), F_coh, d};
+  };
+  // A touching vdW pair: F_n is mostly elastic repulsion balancing the attraction.
+  c.push_back(rec(1, 1.3e-4 + 2e-7, 1.3e-4, 1e-9));  // load 2e-7
+  c.push_back(rec(2, 1e-6, 0.0, 2e-9));              // 1e-6
+  c.push_back(rec(3, 4e-7, 0.0, 2e-9));              // 4e-7
+  c.push_back(rec(4, 1e-7, 3e-7, 1e-10));            // tensile: -2e-7
+  c.push_back(rec(5, 0.0, 4e-6, -1e-8));             // vdW across a gap: not a contact
+  c.push_back(rec(-5, 8e-6, 0.0, 3e-9));             // floor: walls left out
+  const std::vector<double> f = net_normal_forces(c, false);
+  REQUIRE(f.size() == 4);
+  CHECK_THAT(f[0], WithinRel(2e-7, 1e-6));
+  CHECK(f[3] < 0);
+  const ForceNetworkSplit w = force_network_split(f);
+  CHECK(w.compressive == 3);
+  CHECK(w.tensile == 1);
+  // <f> over the compressive = (2e-7 + 1e-6 + 4e-7) / 3 = 5.333e-7: one strong contact (1e-6).
+  CHECK_THAT(w.mean_compressive, WithinRel(1.6e-6 / 3, 1e-6));
+  CHECK(w.strong == 1);
+  CHECK_THAT(w.strong_fraction_contacts, WithinRel(1.0 / 3, 1e-12));
+  CHECK_THAT(w.strong_fraction_load, WithinRel(1e-6 / 1.6e-6, 1e-6));
+  CHECK(force_network_split({}).compressive == 0);
+  CHECK(force_network_split({-1.0}).strong_fraction_load == 0);
+
+  State s;
+  s.add(0, Vec3(1e-4, 1e-4, 1e-4), 5e-5, 2500);
+  const Box box{1e-3, 1e-3, 1e-3};
+  const Analysis a = analyze(s, &c, box);
+  // P(f/<f>) of the compressive contacts only: 3 values, the tensile one not folded in.
+  CHECK(a.normal_force_pdf.total() == 3);
+  const nlohmann::json j = analysis_json(s, c, box);
+  CHECK(j["contact_force"]["tensile"] == 1);
+  CHECK(j["contact_force"]["strong"] == 1);
+  CHECK_THAT(j["contact_force"]["strong_fraction_load"].get<double>(), WithinRel(0.625, 1e-6));
+}
+
 TEST_CASE("net contact force: a particle resting on the floor has |F| = m g", "[analysis]") {
   SolverParams p;
   p.box = Box{1e-3, 1e-3, 1e-3};

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 
 #include <vtkAxis.h>
 #include <vtkBrush.h>
@@ -87,7 +88,10 @@ vtkSmartPointer<vtkImageData> plot_image(const PlotSpec& spec) {
     ys->SetNumberOfValues(vtkIdType(n));
     for (std::size_t i = 0; i < n; ++i) {
       xs->SetValue(vtkIdType(i), s.x[i]);
-      ys->SetValue(vtkIdType(i), s.y[i]);
+      // A log axis is drawn as log10(y) on a linear one (non-positive values: NaN, left out).
+      ys->SetValue(vtkIdType(i), !spec.log_y  ? s.y[i]
+                                 : s.y[i] > 0 ? std::log10(s.y[i])
+                                              : std::numeric_limits<double>::quiet_NaN());
       const double lo = s.bars ? s.x[i] - 0.5 * s.bar_width : s.x[i];
       const double hi = s.bars ? s.x[i] + 0.5 * s.bar_width : s.x[i];
       x_min = first ? lo : std::min(x_min, lo);
@@ -164,15 +168,28 @@ vtkSmartPointer<vtkImageData> plot_image(const PlotSpec& spec) {
   double y_max = 0, y_lo = 0, y_hi = 0;
   bool any_y = false;
   for (const PlotSeries& s : spec.series)
-    for (double y : s.y)
-      if (std::isfinite(y)) {
+    for (double y0 : s.y)
+      if (const double y = !spec.log_y ? y0 : y0 > 0 ? std::log10(y0) : NAN; std::isfinite(y)) {
         y_max = std::max(y_max, y);
         y_lo = any_y ? std::min(y_lo, y) : y;
         y_hi = any_y ? std::max(y_hi, y) : y;
         any_y = true;
       }
   ay->SetBehavior(vtkAxis::FIXED);
-  if (spec.y_from_zero || !any_y) {
+  if (spec.log_y && any_y) {
+    // The series were drawn as log10(y) (see above): ticks at the powers of ten, labelled 10^k.
+    const double lo = std::floor(y_lo), hi = std::max(std::ceil(y_hi), lo + 1);
+    ay->SetRange(lo, hi);
+    vtkNew<vtkDoubleArray> ticks;
+    vtkNew<vtkStringArray> labels;
+    for (double k = lo; k <= hi + 0.5; k += 1) {
+      ticks->InsertNextValue(k);
+      char buf[32];
+      std::snprintf(buf, sizeof buf, "%g", std::pow(10.0, k));
+      labels->InsertNextValue(buf);
+    }
+    ay->SetCustomTickPositions(ticks, labels);
+  } else if (spec.y_from_zero || !any_y) {
     ay->SetRange(0, y_max > 0 ? 1.08 * y_max : 1.0);
   } else {
     double margin = 0.08 * (y_hi - y_lo);
@@ -270,6 +287,67 @@ void write_analysis_plots(const analysis::Analysis& a, const std::filesystem::pa
     p.integer_x_ticks = true;
     analysis::write_histogram_csv(dir / "coordination.csv", h, "coordination");
     write_plot(p, dir / "coordination.png");
+  }
+
+  if (!a.profile.porosity.empty() && a.mean_radius > 0) {  // porosity against height
+    const double D = 2.0 * a.mean_radius;
+    PlotSeries s;
+    s.label = "porosity";
+    for (std::size_t k = 0; k < a.profile.porosity.size(); ++k) {
+      s.x.push_back(0.5 * (a.profile.z_edges[k] + a.profile.z_edges[k + 1]) / D);
+      s.y.push_back(a.profile.porosity[k]);
+    }
+    PlotSeries bulk;
+    if (a.porosity_bulk) {
+      bulk.label = "bulk porosity";
+      bulk.x = {0.0, a.height.mean / D};
+      bulk.y = {*a.porosity_bulk, *a.porosity_bulk};
+      bulk.dashed = true;
+    }
+    PlotSpec p;
+    p.title = "Porosity profile";
+    std::snprintf(note, sizeof note,
+                  "horizontal slices %.2g mean diameters thick; bed height H = %.3g mean diameters",
+                  a.options.profile_dz, a.height.mean / D);
+    p.note = note;
+    p.x_title = "height z / mean diameter [-]";
+    p.y_title = "porosity of the slice [-]";
+    p.series.push_back(std::move(s));
+    if (a.porosity_bulk) p.series.push_back(std::move(bulk));
+    p.width = width;
+    p.height = height;
+    analysis::write_porosity_profile_csv(dir / "porosity_profile.csv", a.profile);
+    write_plot(p, dir / "porosity_profile.png");
+  }
+
+  if (a.contact_forces_known && a.normal_force_pdf.bins() > 0) {  // P(f/<f>), log y
+    const analysis::Histogram& h = a.normal_force_pdf;
+    const std::vector<double> centres = h.centres(), density = h.density();
+    PlotSeries s;
+    s.label = "P(f/<f>)";
+    s.markers = true;
+    for (std::size_t k = 0; k < h.bins(); ++k)
+      if (density[k] > 0) {
+        s.x.push_back(centres[k]);
+        s.y.push_back(density[k]);
+      }
+    PlotSpec p;
+    p.title = "Contact force distribution";
+    const analysis::ForceNetworkSplit& w = a.network;
+    std::snprintf(note, sizeof note,
+                  "f = F_n - F_coh of the %zu compressive pair contacts (%zu tensile apart)\n"
+                  "<f> = %.4g N; strong (f > <f>): %.0f%% of them, %.0f%% of the load",
+                  w.compressive, w.tensile, w.mean_compressive, 100 * w.strong_fraction_contacts,
+                  100 * w.strong_fraction_load);
+    p.note = note;
+    p.x_title = "f / <f> [-]";
+    p.y_title = "probability density P(f/<f>) [-]";
+    p.log_y = true;
+    p.series.push_back(std::move(s));
+    p.width = width;
+    p.height = height;
+    analysis::write_histogram_csv(dir / "contact_force_pdf.csv", h, "f_over_mean");
+    write_plot(p, dir / "contact_force_pdf.png");
   }
 }
 

@@ -36,9 +36,10 @@ struct PlotSpec {
   bool x_from_zero = true;         // x axis starts at 0
   bool y_from_zero = true;         // y axis starts at 0; false: fitted to the data, with margins
   std::optional<std::pair<double, double>> x_range;  // a fixed x range (overrides x_from_zero)
-  bool legend_bottom = false;      // the legend in the lower right corner (default: upper right)
-  bool integer_x_ticks = false;    // ticks (and labels) at the integers only
-  std::string note;                // small text under the title (e.g. N, definitions)
+  bool legend_bottom = false;    // the legend in the lower right corner (default: upper right)
+  bool integer_x_ticks = false;  // ticks (and labels) at the integers only
+  bool log_y = false;            // a logarithmic y axis (non-positive values left out)
+  std::string note;              // small text under the title (e.g. N, definitions)
 };
 
 // The colours of the series without an explicit one, by index (cycling).
@@ -53,10 +54,12 @@ void write_plot(const PlotSpec& spec, const std::filesystem::path& png);
 // {1e-6, "µN"} (for unit "N"). Returns {1, unit} for 0 or non-finite values.
 std::pair<double, std::string> scaled_unit(double max_abs, const std::string& unit);
 
-// The three plots of an analysed final state, each with its CSV, into `dir` (created):
-// rdf.png/.csv (g against r in mean diameters), force_distribution.png/.csv (per-particle net
-// contact force |F_i|, counts per bin), coordination.png/.csv (particles per coordination
-// number, critical distance options.critical_factor (R_i + R_j)). Throws OutputError.
+// The plots of an analysed final state, each with its CSV, into `dir` (created): rdf.png/.csv
+// (g against r in mean diameters), force_distribution.png/.csv (per-particle net contact force
+// |F_i|, counts per bin), coordination.png/.csv (particles per coordination number, critical
+// distance options.critical_factor (R_i + R_j)), porosity_profile.png/.csv (porosity of
+// horizontal slices against height) and, with contact data, contact_force_pdf.png/.csv
+// (P(f/<f>) of the compressive net normal forces, log y). Throws OutputError.
 void write_analysis_plots(const analysis::Analysis& a, const std::filesystem::path& dir,
                           int width = 1000, int height = 700);
 

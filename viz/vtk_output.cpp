@@ -169,6 +169,7 @@ vtkSmartPointer<vtkPolyData> contacts_polydata(const State& s,
   points->SetDataTypeToDouble();
   points->SetNumberOfPoints(2 * n);
   auto fn = double_array("normal_force", 1, n), ft = double_array("tangential_force", 3, n);
+  auto fnet = double_array("net_normal_force", 1, n);
   auto overlap = double_array("overlap", 1, n), fcoh = double_array("cohesive_force", 1, n);
   auto wall = int_array("wall", n);
   auto id_i = vtkSmartPointer<vtkTypeInt64Array>::New(),
@@ -185,6 +186,7 @@ vtkSmartPointer<vtkPolyData> contacts_polydata(const State& s,
     points->SetPoint(2 * k, a.x(), a.y(), a.z());
     points->SetPoint(2 * k + 1, b.x(), b.y(), b.z());
     fn->SetValue(k, c.F_n);
+    fnet->SetValue(k, c.F_n - c.F_coh);
     set_vec(ft, k, c.F_t);
     overlap->SetValue(k, c.d);
     fcoh->SetValue(k, c.F_coh);
@@ -198,7 +200,7 @@ vtkSmartPointer<vtkPolyData> contacts_polydata(const State& s,
   pd->SetLines(simple_cells(n, 2));
   vtkCellData* cd = pd->GetCellData();
   for (vtkAbstractArray* a :
-       std::initializer_list<vtkAbstractArray*>{fn, ft, overlap, fcoh, wall, id_i, id_j})
+       std::initializer_list<vtkAbstractArray*>{fn, fnet, ft, overlap, fcoh, wall, id_i, id_j})
     cd->AddArray(a);
   cd->SetActiveScalars("normal_force");
   add_field(pd, "TimeValue", {time});

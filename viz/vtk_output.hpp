@@ -44,7 +44,8 @@ vtkSmartPointer<vtkPolyData> particles_polydata(const State& state,
 
 // The force network: one line cell per touching contact (overlap d > 0), from the centre of i to
 // the centre of j, or for a wall contact to its point on the wall. Cell arrays: normal_force
-// (normal-law force, elastic + damping [N]), tangential_force (vector [N]), overlap [m],
+// (normal-law force, elastic + damping [N]), net_normal_force (F_n - F_coh, the load the contact
+// carries: compression > 0, tension < 0 [N]), tangential_force (vector [N]), overlap [m],
 // cohesive_force (SJKR + vdW attraction [N]), wall (1 for a wall contact), id_i and id_j
 // (particle ids; id_j = -1 - wall index for a wall).
 vtkSmartPointer<vtkPolyData> contacts_polydata(const State& state,

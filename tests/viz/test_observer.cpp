@@ -128,19 +128,36 @@ TEST_CASE("observer: a whole run's files, series and plots", "[observer]") {
     REQUIRE(a);
     CHECK(a->particles == run.state.size());
   }
-  for (const char* f :
-       {"particles.pvd", "contacts.pvd", "box.vtp", "open_in_paraview.py",
-        "frames/particles_000000.vtp", "frames/particles_000003.vtp", "frames/contacts_000003.vtp",
-        "renders/initial.png", "renders/initial_top.png", "renders/final.png",
-        "renders/final_top.png", "renders/frame_000002.png", "renders/frame_000002_top.png",
-        "plots/rdf.png", "plots/rdf.csv", "plots/force_distribution.png",
-        "plots/force_distribution.csv", "plots/coordination.png", "plots/coordination.csv"}) {
+  for (const char* f : {"particles.pvd",
+                        "contacts.pvd",
+                        "box.vtp",
+                        "open_in_paraview.py",
+                        "frames/particles_000000.vtp",
+                        "frames/particles_000003.vtp",
+                        "frames/contacts_000003.vtp",
+                        "renders/initial.png",
+                        "renders/initial_top.png",
+                        "renders/final.png",
+                        "renders/final_top.png",
+                        "renders/frame_000002.png",
+                        "renders/frame_000002_top.png",
+                        "plots/rdf.png",
+                        "plots/rdf.csv",
+                        "plots/force_distribution.png",
+                        "plots/force_distribution.csv",
+                        "plots/coordination.png",
+                        "plots/coordination.csv",
+                        "plots/porosity_profile.png",
+                        "plots/porosity_profile.csv",
+                        "plots/contact_force_pdf.png",
+                        "plots/contact_force_pdf.csv"}) {
     INFO(f);
     CHECK(fs::exists(out / f));
   }
   CHECK_FALSE(fs::exists(out / "renders/frame_000001.png"));
   CHECK(not_blank(out / "renders/final.png", 320, 240));
-  for (const char* p : {"rdf", "force_distribution", "coordination"}) {
+  for (const char* p :
+       {"rdf", "force_distribution", "coordination", "porosity_profile", "contact_force_pdf"}) {
     INFO(p);
     CHECK(not_blank(out / "plots" / (std::string(p) + ".png"), 1000, 700));
   }

@@ -151,8 +151,8 @@ TEST_CASE("contacts frame: lines between touching centres, walls to their point"
   const auto pd = read_back(file);
   REQUIRE(pd->GetNumberOfLines() == 2);
   vtkCellData* cd = pd->GetCellData();
-  for (const char* name :
-       {"normal_force", "tangential_force", "overlap", "cohesive_force", "wall", "id_i", "id_j"}) {
+  for (const char* name : {"normal_force", "net_normal_force", "tangential_force", "overlap",
+                           "cohesive_force", "wall", "id_i", "id_j"}) {
     INFO(name);
     REQUIRE(cd->GetArray(name));
     CHECK(cd->GetArray(name)->GetNumberOfTuples() == 2);
@@ -165,6 +165,9 @@ TEST_CASE("contacts frame: lines between touching centres, walls to their point"
   CHECK(cd->GetArray("wall")->GetTuple1(0) == 0);
   CHECK(cd->GetArray("id_i")->GetTuple1(0) == 7);
   CHECK(cd->GetArray("id_j")->GetTuple1(0) == 8);
+  // The load: the normal law minus the attraction.
+  CHECK(cd->GetArray("net_normal_force")->GetTuple1(0) == 2e-6 - 3e-7);
+  CHECK(cd->GetArray("net_normal_force")->GetTuple1(1) == 5e-6 - 4e-7);
   CHECK(cd->GetArray("normal_force")->GetTuple1(1) == 5e-6);
   CHECK(cd->GetArray("wall")->GetTuple1(1) == 1);
   CHECK(cd->GetArray("id_j")->GetTuple1(1) == -5);
