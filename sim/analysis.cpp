@@ -556,6 +556,43 @@ ForceNetworkSplit force_network_split(const std::vector<double>& net_normal) {
   return out;
 }
 
+Vec3 contact_force_on_i(const ContactRecord& c) {
+  return (c.F_n - c.F_coh) * c.n + c.F_t;
+}
+
+Vec3 contact_point(const State& s, const ContactRecord& c) {
+  if (c.j < 0) return c.point;
+  const std::size_t j = std::size_t(c.j);
+  return s.x[j] + (s.R[j] - 0.5 * c.d) * c.n;
+}
+
+ParticleStress particle_stress(const State& s, const std::vector<ContactRecord>& contacts) {
+  ParticleStress out;
+  out.sigma.assign(s.size(), Eigen::Matrix3d::Zero());
+  out.pressure.assign(s.size(), 0.0);
+  out.contact_force_sum.assign(s.size(), 0.0);
+  for (const ContactRecord& c : contacts) {
+    // A record naming a particle this state does not have (a stray contact list) adds nothing.
+    if (c.i >= s.size() || (c.j >= 0 && std::size_t(c.j) >= s.size())) continue;
+    const Vec3 f = contact_force_on_i(c);
+    const Vec3 x_c = contact_point(s, c);
+    const double load = std::abs(c.F_n - c.F_coh);
+    out.sigma[c.i] += (x_c - s.x[c.i]) * f.transpose();
+    out.contact_force_sum[c.i] += load;
+    if (c.j >= 0) {
+      const std::size_t j = std::size_t(c.j);
+      out.sigma[j] -= (x_c - s.x[j]) * f.transpose();
+      out.contact_force_sum[j] += load;
+    }
+  }
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    const double V = 4.0 / 3.0 * std::numbers::pi * s.R[i] * s.R[i] * s.R[i];
+    out.sigma[i] /= V;
+    out.pressure[i] = -out.sigma[i].trace() / 3.0;
+  }
+  return out;
+}
+
 Histogram normalised_histogram(const std::vector<double>& f, std::size_t bins, double x_max) {
   const std::optional<double> mean = mean_of(f);
   if (!mean || !(*mean > 0)) return {};
@@ -626,6 +663,15 @@ Analysis analyze(const State& s, const std::vector<ContactRecord>* contacts, con
     for (double f : a.net_normal)
       if (f > 0) compressive.push_back(f);
     a.normal_force_pdf = normalised_histogram(compressive, o.force_bins, o.pdf_x_max);
+    a.stress = particle_stress(s, *contacts);
+    const double V_bed = box.lx * box.ly * a.height.mean;
+    if (V_bed > 0) {
+      Eigen::Matrix3d sum = Eigen::Matrix3d::Zero();
+      for (std::size_t i = 0; i < s.size(); ++i)
+        sum += (4.0 / 3.0 * std::numbers::pi * s.R[i] * s.R[i] * s.R[i]) * a.stress.sigma[i];
+      a.stress_mean = sum / V_bed;
+      a.pressure_mean = -a.stress_mean->trace() / 3.0;
+    }
   } else {
     a.contact_forces_known = false;
     a.contact_count =
@@ -694,6 +740,20 @@ nlohmann::json to_json(const Analysis& a) {
         "net normal force f = F_n - F_coh (compression > 0); strong: f above the mean "
         "compressive force; fractions of the compressive contacts and of their load; "
         "contact_force_pdf.csv: P(f/<f>) of the compressive contacts";
+  }
+  if (a.stress_mean) {
+    json rows = json::array();
+    for (int r = 0; r < 3; ++r)
+      rows.push_back({(*a.stress_mean)(r, 0), (*a.stress_mean)(r, 1), (*a.stress_mean)(r, 2)});
+    out["stress"] = {
+        {"mean_tensor", rows},
+        {"mean_pressure", *a.pressure_mean},
+        {"definition",
+         "Love-Weber: sigma_i = (1/V_i) sum_c (x_c - x_i) (outer) f_c over i's contacts (pairs "
+         "across a vdW gap and walls included), component [a][b] from (x_c - x_i)_a f_b; "
+         "mean_tensor = "
+         "sum_i V_i sigma_i / (lx ly H), H the bed height; tension positive, mean_pressure = "
+         "-trace / 3 (compression positive) [Pa]"}};
   }
   std::optional<double> peak;
   double gmax = 0;

@@ -180,6 +180,22 @@ struct ForceNetworkSplit {
 };
 ForceNetworkSplit force_network_split(const std::vector<double>& net_normal);
 
+// Love-Weber stress of each particle [Pa]: sigma_i = (1/V_i) sum over the contacts c of i of
+// (x_c - x_i) (outer) f_c, f_c the whole contact force on i at c (normal law, damping,
+// tangential, SJKR, vdW; vdW pairs across a gap included), x_c the point both partners share
+// (a pair: x_j + (R_j - d/2) n, the middle of the overlap or gap; a wall: the foot of the
+// perpendicular on the wall), V_i the sphere's volume. Not symmetrised. Sign: tension positive,
+// so a compressed particle has a negative trace; pressure = -trace / 3 (compression > 0).
+struct ParticleStress {
+  std::vector<Eigen::Matrix3d> sigma;     // per particle [Pa]
+  std::vector<double> pressure;           // -tr(sigma_i) / 3 [Pa]
+  std::vector<double> contact_force_sum;  // sum over i's contacts of |F_n - F_coh| [N]
+};
+ParticleStress particle_stress(const State& s, const std::vector<ContactRecord>& contacts);
+// The contact force on i of a record, (F_n - F_coh) n + F_t [N], and the point x_c [m].
+Vec3 contact_force_on_i(const ContactRecord& c);
+Vec3 contact_point(const State& s, const ContactRecord& c);
+
 // Histogram of f / <f> over [0, x_max] (x_max <= 0: the largest f/<f>); density() is P(f/<f>).
 // Empty (no bins) when there are no forces or <f> = 0.
 Histogram normalised_histogram(const std::vector<double>& f, std::size_t bins, double x_max = 0);
@@ -237,7 +253,12 @@ struct Analysis {
   std::vector<double> net_normal;           // F_n - F_coh per touching contact, signed [N]
   ForceNetworkSplit network;                // of net_normal
   Histogram normal_force_pdf;               // compressive f/<f>; density() = P(f/<f>)
-  std::string note;                         // e.g. why pair forces are missing
+  ParticleStress stress;                    // per particle (empty without contact data)
+  // The bed's mean stress, sum_i V_i sigma_i / (lx ly H) with H the bed height [Pa], and its
+  // pressure -tr/3 (with contact data).
+  std::optional<Eigen::Matrix3d> stress_mean;
+  std::optional<double> pressure_mean;
+  std::string note;  // e.g. why pair forces are missing
 };
 
 // Everything above. contacts == nullptr: pair forces unknown (counts from geometry instead).

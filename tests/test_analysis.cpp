@@ -549,3 +549,103 @@ TEST_CASE("an empty state gives nulls, not numbers", "[analysis]") {
   CHECK(j["coordination"]["mean"] == 0.0);
   CHECK(j["contact_force"]["count"] == 0);
 }
+
+TEST_CASE("stress: a resting column, by hand: sigma_zz of the n-th from the top", "[analysis]") {
+  // Five equal spheres stacked on the floor, each contact carrying the weight above it (plus a
+  // vdW attraction balanced by the normal law, which must cancel out of the stress).
+  const double R = 5e-5, rho = 7870, g = 9.81;
+  const double m = sphere_mass(rho, R), W = m * g, V = 4.0 / 3.0 * std::numbers::pi * R * R * R;
+  const int N = 5;
+  State s;
+  for (int k = 0; k < N; ++k) s.add(k, Vec3(1e-4, 1e-4, R + 2 * R * k), R, rho);  // 0: bottom
+  std::vector<ContactRecord> c;
+  const double F_att = 1.3e-4;  // vdW at h_min, ~1000 weights
+  for (int k = 0; k + 1 < N; ++k) {
+    // i = the upper one (k + 1), j = the lower (k); n from j to i = +z; load = weight above j.
+    const double load = double(N - 1 - k) * W;
+    c.push_back({std::uint32_t(k + 1), std::int32_t(k), Vec3(1e-4, 1e-4, 2 * R * (k + 1)),
+                 Vec3::UnitZ(), load + F_att, Vec3::Zero(), F_att, 0.0});
+  }
+  c.push_back({0, -5, Vec3(1e-4, 1e-4, 0), Vec3::UnitZ(), double(N) * W, Vec3::Zero(), 0.0, 0.0});
+  const ParticleStress st = particle_stress(s, c);
+  for (int n = 1; n <= N; ++n) {  // n-th from the top
+    const std::size_t i = std::size_t(N - n);
+    INFO("n = " << n);
+    CHECK_THAT(st.sigma[i](2, 2), WithinRel(-(2.0 * n - 1) * R * m * g / V, 1e-12));
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b)
+        if (a != 2 || b != 2)
+          CHECK(std::abs(st.sigma[i](a, b)) < 1e-12 * std::abs(st.sigma[i](2, 2)));
+    CHECK_THAT(st.pressure[i], WithinRel((2.0 * n - 1) * R * m * g / V / 3, 1e-12));
+  }
+  // The contact load sum of the bottom one: the floor (N W) and the one above ((N - 1) W).
+  CHECK_THAT(st.contact_force_sum[0], WithinRel((2.0 * N - 1) * W, 1e-12));
+}
+
+TEST_CASE("stress: sum of V_i sigma_i = wall terms - sum x_i (outer) F_i on a settling bed",
+          "[analysis]") {
+  // 150 cohesive spheres (SJKR, vdW with its gap pairs, friction, rolling) in a 5 x 5 x 6 pile.
+  State s;
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(0, 1);
+  const double R = 5e-5;
+  for (int k = 0; k < 150; ++k) {
+    const int ix = k % 5, iy = (k / 5) % 5, iz = k / 25;
+    // A pressed lattice: overlaps with the walls and the neighbours below, small overlaps or
+    // vdW gaps (radii 0.995-1.005 R) sideways.
+    s.add(k, Vec3(R * (1 + 2 * ix), R * (1 + 2 * iy), R * (0.999 + 1.998 * iz)),
+          R * (0.995 + 0.01 * u(rng)), 7870);
+  }
+  SolverParams p;
+  p.dt = 2e-8;
+  p.box = Box{10 * R, 10 * R, 20 * R};
+  p.wall_sjkr = true;
+  p.material = Material{7870, 2e9, 0.29, 0.75, 0.42, 2e-4};
+  p.sjkr = true;
+  p.k_coh = 0.28;
+  p.vdw = true;
+  p.vdw_params = {21.1e-20, 1e-10, 1e-6};
+  p.rolling = true;
+  p.skin = 0.5 * R;
+  System sys(p, s);
+  for (int k = 0; k < 3000; ++k) sys.step();
+  sys.set_record_contacts(true);
+  sys.step();
+  const State& now = sys.state();
+  const std::vector<ContactRecord>& c = sys.contacts();
+  std::size_t walls = 0, gaps = 0;
+  for (const ContactRecord& r : c) {
+    walls += r.j < 0;
+    gaps += r.d <= 0;
+  }
+  REQUIRE(walls > 10);
+  REQUIRE(gaps > 0);
+  const ParticleStress st = particle_stress(now, c);
+  Eigen::Matrix3d lhs = Eigen::Matrix3d::Zero(), rhs = Eigen::Matrix3d::Zero();
+  std::vector<Vec3> F(now.size(), Vec3::Zero());
+  double scale = 0;
+  Vec3 wall_force = Vec3::Zero(), net = Vec3::Zero();
+  for (const ContactRecord& r : c) {
+    const Vec3 f = contact_force_on_i(r), x_c = contact_point(now, r);
+    F[r.i] += f;
+    if (r.j >= 0)
+      F[std::size_t(r.j)] -= f;
+    else {
+      rhs += x_c * f.transpose();
+      wall_force += f;
+    }
+    scale += x_c.norm() * f.norm();
+  }
+  for (std::size_t i = 0; i < now.size(); ++i) {
+    lhs += (4.0 / 3.0 * std::numbers::pi * now.R[i] * now.R[i] * now.R[i]) * st.sigma[i];
+    rhs -= now.x[i] * F[i].transpose();
+    net += F[i];
+  }
+  INFO(c.size() << " records, " << walls << " walls, " << gaps << " vdW gaps");
+  CHECK((lhs - rhs).cwiseAbs().maxCoeff() < 1e-12 * scale);
+  // The pair terms cancel from the sum of the forces: what is left is the walls' push.
+  CHECK((net - wall_force).cwiseAbs().maxCoeff() < 1e-12 * c.size() * wall_force.norm());
+  // The records' forces are the solver's net contact forces.
+  for (std::size_t i = 0; i < now.size(); ++i)
+    CHECK((F[i] - now.f[i]).norm() <= 1e-9 * (now.f[i].norm() + 1e-12));
+}

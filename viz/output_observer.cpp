@@ -80,7 +80,11 @@ class OutputObserver : public RunObserver {
     }
 
     vtkSmartPointer<vtkPolyData> particles;
-    if (need_particles) particles = particles_polydata(state, coordination, snap.time, snap.box);
+    if (need_particles) {
+      const analysis::ParticleStress stress =
+          full ? full->stress : analysis::particle_stress(state, contacts);
+      particles = particles_polydata(state, coordination, snap.time, snap.box, &stress);
+    }
     if (cfg_.frames) {
       const std::string rel = "frames/" + numbered("particles", snap.frame) + ".vtp";
       write_vtp(particles, out_ / rel, cfg_.vtk_encoding);

@@ -28,10 +28,19 @@ namespace cohpack::viz {
 
 const std::vector<ArrayInfo>& particle_arrays() {
   static const std::vector<ArrayInfo> arrays = {
-      {"id", "", 1},          {"radius", "m", 1},          {"diameter", "m", 1},
-      {"velocity", "m/s", 3}, {"speed", "m/s", 1},         {"angular_velocity", "rad/s", 3},
-      {"force", "N", 3},      {"force_magnitude", "N", 1}, {"coordination", "", 1},
+      {"id", "", 1},
+      {"radius", "m", 1},
+      {"diameter", "m", 1},
+      {"velocity", "m/s", 3},
+      {"speed", "m/s", 1},
+      {"angular_velocity", "rad/s", 3},
+      {"force", "N", 3},
+      {"force_magnitude", "N", 1},
+      {"coordination", "", 1},
       {"size_class", "", 1},
+      {"stress", "Pa", 9},
+      {"pressure", "Pa", 1},
+      {"contact_force_sum", "N", 1},
   };
   return arrays;
 }
@@ -118,7 +127,8 @@ vtkSmartPointer<vtkCellArray> simple_cells(vtkIdType cells, vtkIdType per_cell) 
 }  // namespace
 
 vtkSmartPointer<vtkPolyData> particles_polydata(const State& s, std::span<const int> coordination,
-                                                double time, const Box& box) {
+                                                double time, const Box& box,
+                                                const analysis::ParticleStress* stress) {
   const vtkIdType n = vtkIdType(s.size());
   vtkNew<vtkPoints> points;
   points->SetDataTypeToDouble();
@@ -131,6 +141,9 @@ vtkSmartPointer<vtkPolyData> particles_polydata(const State& s, std::span<const 
   auto omega = double_array("angular_velocity", 3, n);
   auto force = double_array("force", 3, n), fmag = double_array("force_magnitude", 1, n);
   auto coord = int_array("coordination", n), cls = int_array("size_class", n);
+  auto sigma = double_array("stress", 9, n), pressure = double_array("pressure", 1, n);
+  auto load = double_array("contact_force_sum", 1, n);
+  const bool has_stress = stress && stress->sigma.size() == s.size();
   const std::vector<int> classes = size_classes(s.R);
   for (vtkIdType i = 0; i < n; ++i) {
     const std::size_t k = std::size_t(i);
@@ -145,13 +158,19 @@ vtkSmartPointer<vtkPolyData> particles_polydata(const State& s, std::span<const 
     fmag->SetValue(i, s.f[k].norm());
     coord->SetValue(i, k < coordination.size() ? coordination[k] : 0);
     cls->SetValue(i, classes[k]);
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b)
+        sigma->SetTypedComponent(i, 3 * a + b, has_stress ? stress->sigma[k](a, b) : 0.0);
+    pressure->SetValue(i, has_stress ? stress->pressure[k] : 0.0);
+    load->SetValue(i, has_stress ? stress->contact_force_sum[k] : 0.0);
   }
   auto pd = vtkSmartPointer<vtkPolyData>::New();
   pd->SetPoints(points);
   pd->SetVerts(simple_cells(n, 1));
   vtkPointData* p = pd->GetPointData();
-  for (vtkAbstractArray* a : std::initializer_list<vtkAbstractArray*>{
-           id, radius, diameter, velocity, speed, omega, force, fmag, coord, cls})
+  for (vtkAbstractArray* a :
+       std::initializer_list<vtkAbstractArray*>{id, radius, diameter, velocity, speed, omega, force,
+                                                fmag, coord, cls, sigma, pressure, load})
     p->AddArray(a);
   p->SetActiveScalars("force_magnitude");
   add_field(pd, "TimeValue", {time});

@@ -275,13 +275,13 @@ TEST_CASE("observer: output keys turn the outputs off", "[observer]") {
 TEST_CASE("observer: an unknown color_by is a scene error", "[observer]") {
   TempDir tmp;
   Run run;
-  run.scene.output.color_by = "pressure";
+  run.scene.output.color_by = "temperature";
   try {
     (void)viz::make_output_observer(run.scene, tmp / "out");
     FAIL("no error");
   } catch (const SceneError& e) {
     CHECK(e.key == "output.color_by");
-    CHECK(e.value == "pressure");
+    CHECK(e.value == "temperature");
     CHECK_THAT(e.expected, Catch::Matchers::Contains("force_magnitude"));
   }
 }

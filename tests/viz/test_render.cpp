@@ -137,11 +137,11 @@ TEST_CASE("render command: a saved frame to PNG, errors name the file and array"
       viz::render_frame_command(tmp / "bad.vtp", "force_magnitude", "iso", 320, 240, out),
       InputError);
   try {
-    viz::render_frame_command(frame, "pressure", "iso", 320, 240, out);
+    viz::render_frame_command(frame, "temperature", "iso", 320, 240, out);
     FAIL("no error for an unknown array");
   } catch (const InputError& e) {
     CHECK_THAT(e.what(),
-               Contains(frame.string()) && Contains("'pressure'") && Contains("force_magnitude"));
+               Contains(frame.string()) && Contains("'temperature'") && Contains("force_magnitude"));
   }
   CHECK_THROWS_WITH(viz::render_frame_command(frame, "speed", "side", 320, 240, out),
                     Contains("side"));
