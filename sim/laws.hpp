@@ -1,5 +1,6 @@
 #pragma once
-// Contact laws (Tayeb et al., Eqs. 5-12, as LIGGGHTS 3.8 implements them). Each law is a small pure
+// Contact laws (Tayeb et al., Eqs. 5-12, as LIGGGHTS 3.8 implements them; docs/physics.md states
+// each with its symbols, units and where cohpack differs on purpose). Each law is a small pure
 // function of the contact geometry, the relative kinematics, the pair parameters, the history
 // and dt. They are composed in exactly one place: ContactModel::evaluate (contact_model.hpp).
 //
