@@ -579,11 +579,11 @@ int main(int argc, char** argv) {
       ->type_name("KEY=VALUE");
   check->add_flag("--allow-large-dt", allow_large_dt, "exit 0 even when dt > 50% of t_R");
 
-  std::string frame_file, color_by = "force_magnitude", camera = "iso", size = "1200x900", png_out;
+  std::string frame_file, color_by = "pressure", camera = "iso", size = "1200x900", png_out;
   CLI::App* render = app.add_subcommand("render", "render a saved .vtp frame to a PNG (headless)");
   render->add_option("frame", frame_file, "a particle frame (OUT/frames/particles_NNNNNN.vtp)")
       ->required();
-  render->add_option("--color-by", color_by, "point array to colour by (default force_magnitude)");
+  render->add_option("--color-by", color_by, "point array to colour by (default pressure)");
   render->add_option("--camera", camera, "iso, front or top (default iso)");
   render->add_option("--size", size, "image size WxH (default 1200x900)");
   render->add_option("-o,--out", png_out, "output PNG")->required();

@@ -773,7 +773,7 @@ Scene parse_scene(const std::string& text, const std::filesystem::path& file,
     o.plots = s.boolean("plots").value_or(true);
     o.color_by = s.string("color_by", "a non-empty string", [](const std::string& v) {
                     return !v.empty();
-                  }).value_or("force_magnitude");
+                  }).value_or("pressure");
     o.render_every = static_cast<int>(s.integer("render_every", 0, INT_MAX).value_or(0));
     o.views = read_views(s);
     o.image_width = static_cast<int>(s.integer("image_width", 16, 8192).value_or(1200));

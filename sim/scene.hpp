@@ -90,8 +90,8 @@ struct OutputConfig {
   bool contacts = true;
   bool snapshots = true;
   bool plots = true;
-  std::string color_by = "force_magnitude";
-  int render_every = 0;  // render every k-th frame (0: initial and final only)
+  std::string color_by = "pressure";  // a particle frame array (viz/vtk_output.cpp)
+  int render_every = 0;               // render every k-th frame (0: initial and final only)
   std::vector<std::string> views = {"iso"};
   int image_width = 1200, image_height = 900;
   double checkpoint_every = 600;  // wall-clock seconds between checkpoints; 0: only when stopped

@@ -263,7 +263,7 @@ TEST_CASE("scene: defaults are applied", "[scene]") {
   CHECK(sc.output.contacts);
   CHECK(sc.output.snapshots);
   CHECK(sc.output.plots);
-  CHECK(sc.output.color_by == "force_magnitude");
+  CHECK(sc.output.color_by == "pressure");
   CHECK(sc.output.render_every == 0);
   CHECK(sc.output.views == std::vector<std::string>{"iso"});
   CHECK(sc.output.image_width == 1200);
@@ -276,7 +276,7 @@ TEST_CASE("scene: defaults are applied", "[scene]") {
           "initial_porosity = 0.75\n", "distribution = \"mono\"\n", "rolling_friction = 0.0\n",
           "characteristic_velocity = 1.0\n", "cohesion = \"none\"\n", "h_min = 1e-10\n",
           "vdw_cutoff = 1e-06\n", "rolling = \"none\"\n", "cohesion = true\n",
-          "g = [0.0, 0.0, -9.81]\n", "color_by = \"force_magnitude\"\n", "views = [\"iso\"]\n",
+          "g = [0.0, 0.0, -9.81]\n", "color_by = \"pressure\"\n", "views = [\"iso\"]\n",
           "image_width = 1200\n", "image_height = 900\n", "lx = 0.006\n"})
       CHECK_THAT(r, Catch::Matchers::Contains(line));
     CHECK_THAT(r, !Catch::Matchers::Contains("skin"));

@@ -41,6 +41,23 @@ const std::vector<std::string>& camera_presets() {
   return presets;
 }
 
+void diverging_rgb(double s, double rgb[3]) {
+  // Moreland's cool-warm map (ParaView's default diverging one), 9 stops: blue - white - red.
+  static constexpr std::array<std::array<double, 3>, 9> stops = {{{0.2298, 0.2987, 0.7537},
+                                                                  {0.3686, 0.4832, 0.8838},
+                                                                  {0.5206, 0.6511, 0.9654},
+                                                                  {0.6778, 0.7847, 0.9873},
+                                                                  {0.8654, 0.8654, 0.8654},
+                                                                  {0.9639, 0.7365, 0.6413},
+                                                                  {0.9654, 0.5783, 0.4549},
+                                                                  {0.8889, 0.3919, 0.3014},
+                                                                  {0.7057, 0.0156, 0.1502}}};
+  s = std::clamp(std::isfinite(s) ? s : 0.5, 0.0, 1.0) * double(stops.size() - 1);
+  const std::size_t k = std::min<std::size_t>(std::size_t(s), stops.size() - 2);
+  const double u = s - double(k);
+  for (int c = 0; c < 3; ++c) rgb[c] = (1 - u) * stops[k][c] + u * stops[k + 1][c];
+}
+
 void colormap_rgb(double s, double rgb[3]) {
   // Viridis (matplotlib) sampled at 10 evenly spaced points, linearly interpolated.
   static constexpr std::array<std::array<double, 3>, 10> stops = {{{0.2667, 0.0039, 0.3294},
@@ -120,13 +137,13 @@ namespace {
 
 constexpr double kSceneWidth = 0.82;  // the 3D scene's share of the image width
 
-vtkSmartPointer<vtkLookupTable> make_lut(double lo, double hi) {
+vtkSmartPointer<vtkLookupTable> make_lut(double lo, double hi, bool diverging = false) {
   auto lut = vtkSmartPointer<vtkLookupTable>::New();
   lut->SetNumberOfTableValues(256);
   lut->SetRange(lo, hi);
   for (int i = 0; i < 256; ++i) {
     double rgb[3];
-    colormap_rgb(i / 255.0, rgb);
+    (diverging ? diverging_rgb : colormap_rgb)(i / 255.0, rgb);
     lut->SetTableValue(i, rgb[0], rgb[1], rgb[2], 1.0);
   }
   lut->SetVectorModeToMagnitude();
@@ -204,12 +221,20 @@ vtkSmartPointer<vtkImageData> render_particles_image(vtkPolyData* particles, con
   double range[2] = {0, 1};
   if (n > 0) array->GetRange(range, array->GetNumberOfComponents() > 1 ? -1 : 0);
   const double data_range[2] = {range[0], range[1]};
+  // Values of both signs (a stress with tensile and compressed particles): a diverging map
+  // centred on zero, so the sign reads at a glance.
+  const bool diverging = range[0] < 0 && range[1] > 0;
+  if (diverging) {
+    const double m = std::max(-range[0], range[1]);
+    range[0] = -m;
+    range[1] = m;
+  }
   if (!(range[1] > range[0])) {
     const double pad = range[0] != 0 ? 0.05 * std::abs(range[0]) : 1.0;
     range[0] -= pad;
     range[1] += pad;
   }
-  vtkSmartPointer<vtkLookupTable> lut = make_lut(range[0], range[1]);
+  vtkSmartPointer<vtkLookupTable> lut = make_lut(range[0], range[1], diverging);
 
   OffscreenContext ctx(o.width, o.height);
   vtkNew<vtkRenderer> ren;
@@ -261,8 +286,9 @@ vtkSmartPointer<vtkImageData> render_particles_image(vtkPolyData* particles, con
   const double font_scale = std::clamp(o.height / 900.0, 0.5, 3.0);
   const std::string unit = array_unit(o.color_by);
   const ColourBarLabels labels =
-      n > 0 ? colour_bar_labels(data_range[0], data_range[1], is_integer_array(array))
-            : ColourBarLabels{};
+      n == 0      ? ColourBarLabels{}
+      : diverging ? colour_bar_labels(range[0], range[1], is_integer_array(array))
+                  : colour_bar_labels(data_range[0], data_range[1], is_integer_array(array));
   const std::string title = o.color_by + (unit.empty() ? "" : " [" + unit + "]") +
                             (array->GetNumberOfComponents() > 1 ? " (magnitude)" : "") +
                             (labels.title_note.empty() ? "" : "\n(" + labels.title_note + ")");
@@ -274,7 +300,7 @@ vtkSmartPointer<vtkImageData> render_particles_image(vtkPolyData* particles, con
   // The labels at colour_bar_labels' values, with its format; for offsets the bar's own table
   // spans value - reference (the colours are the same).
   const vtkSmartPointer<vtkLookupTable> bar_lut =
-      make_lut(range[0] - labels.reference, range[1] - labels.reference);
+      make_lut(range[0] - labels.reference, range[1] - labels.reference, diverging);
   bar->SetLookupTable(bar_lut);
   vtkNew<vtkDoubleArray> at;
   for (double v : labels.values) at->InsertNextValue(v - labels.reference);

@@ -19,7 +19,7 @@ namespace cohpack::viz {
 const std::vector<std::string>& camera_presets();
 
 struct RenderOptions {
-  std::string color_by = "force_magnitude";  // a point array of the frame
+  std::string color_by = "pressure";  // a point array of the frame
   std::string camera = "iso";
   int width = 1200, height = 900;  // [px]
   std::string caption;             // text at the top left; empty: "t = ... s   N = ..."
@@ -40,6 +40,8 @@ struct ColourBarLabels {
 ColourBarLabels colour_bar_labels(double lo, double hi, bool integer, int max_labels = 6);
 
 // The viridis colour of a value in [0, 1] (the colour map of the renders), RGB in [0, 1].
+// diverging_rgb: the cool-warm map (blue, white at 0.5, red) used when values of both signs occur.
+void diverging_rgb(double s, double rgb[3]);
 void colormap_rgb(double s, double rgb[3]);
 
 // Render a particle frame (as written by particles_polydata) inside `box`. Colours span the

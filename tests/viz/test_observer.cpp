@@ -177,7 +177,7 @@ TEST_CASE("observer: a whole run's files, series and plots", "[observer]") {
   CHECK_THAT(script.str(), Catch::Matchers::Contains("'Point Gaussian'") &&
                                Catch::Matchers::Contains("particles.pvd") &&
                                Catch::Matchers::Contains("'radius'") &&
-                               Catch::Matchers::Contains("force_magnitude") &&
+                               Catch::Matchers::Contains("pressure") &&
                                Catch::Matchers::Contains("Tube("));
 
   // The frame's coordination array is sim/analysis's (critical distance 1.01 (R_i + R_j)).

@@ -88,6 +88,7 @@ TEST_CASE("render: colours span the colour map when the forces differ", "[render
   vizt::no_display();
   const Bed bed;
   viz::RenderOptions o;
+  o.color_by = "force_magnitude";
   o.camera = "top";
   o.width = 400;
   o.height = 300;
@@ -140,8 +141,8 @@ TEST_CASE("render command: a saved frame to PNG, errors name the file and array"
     viz::render_frame_command(frame, "temperature", "iso", 320, 240, out);
     FAIL("no error for an unknown array");
   } catch (const InputError& e) {
-    CHECK_THAT(e.what(),
-               Contains(frame.string()) && Contains("'temperature'") && Contains("force_magnitude"));
+    CHECK_THAT(e.what(), Contains(frame.string()) && Contains("'temperature'") &&
+                             Contains("force_magnitude"));
   }
   CHECK_THROWS_WITH(viz::render_frame_command(frame, "speed", "side", 320, 240, out),
                     Contains("side"));
@@ -225,4 +226,42 @@ TEST_CASE("colour-bar labels: distinct and round for any range, one value for a 
         CHECK(l.values.back() <= hi + 1e-9 * (hi - lo));
       }
   }
+}
+
+TEST_CASE("render: values of both signs get the diverging map, centred on zero", "[render]") {
+  vizt::no_display();
+  const Bed bed;
+  // Pressure -1..+2 kPa along x: the map spans -2..+2, so the most negative particles are a
+  // light blue (0.25 of the map), the most positive the map's red end, zero its white middle.
+  analysis::ParticleStress st;
+  for (std::size_t i = 0; i < bed.state.size(); ++i) {
+    const double p = -1e3 + 3e3 * double(i % 11) / 10;
+    Eigen::Matrix3d sigma = Eigen::Matrix3d::Identity() * (-p);
+    st.sigma.push_back(sigma);
+    st.pressure.push_back(p);
+    st.contact_force_sum.push_back(0);
+  }
+  viz::RenderOptions o;  // the default: pressure
+  o.camera = "top";
+  o.width = 400;
+  o.height = 300;
+  const auto img = viz::render_particles_image(
+      viz::particles_polydata(bed.state, std::vector<int>(bed.state.size(), 4), 0.01, bed.box, &st),
+      bed.box, o);
+  const auto [w, h] = vizt::size_of(img);
+  double red[3], light_blue[3], viridis_yellow[3];
+  viz::diverging_rgb(1.0, red);
+  viz::diverging_rgb(0.25, light_blue);
+  viz::colormap_rgb(1.0, viridis_yellow);
+  double best_red = 9, best_blue = 9, best_yellow = 9;
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < int(0.8 * w); ++x) {
+      const auto c = vizt::pixel(img, x, y);
+      best_red = std::min(best_red, vizt::distance(c, red));
+      best_blue = std::min(best_blue, vizt::distance(c, light_blue));
+      best_yellow = std::min(best_yellow, vizt::distance(c, viridis_yellow));
+    }
+  CHECK(best_red < 0.08);
+  CHECK(best_blue < 0.08);
+  CHECK(best_yellow > 0.3);  // not the sequential map
 }
