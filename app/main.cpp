@@ -567,7 +567,17 @@ int main(int argc, char** argv) {
   run->add_option("--checkpoint-every", run_req.checkpoint_every,
                   "wall-clock seconds between checkpoints (overrides [output] checkpoint_every; "
                   "0: only when stopped)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::Validator(
+          [](std::string& text) {
+            // Finite and >= 0 (NaN passes CLI::NonNegativeNumber: every comparison is false).
+            std::istringstream in(text);
+            double v = -1;
+            const bool number = static_cast<bool>(in >> v) && (in >> std::ws).eof();
+            return number && v >= 0 && v <= std::numeric_limits<double>::max()
+                       ? std::string()
+                       : "'" + text + "': expected a finite number of seconds >= 0";
+          },
+          "SECONDS>=0"));
   bool allow_large_dt = false;
   run->add_flag("--allow-large-dt", run_req.allow_large_dt,
                 "run even when dt > 50% of the Rayleigh time");

@@ -6,6 +6,7 @@
 
 #include "sim/contact_model.hpp"
 #include "sim/material.hpp"
+#include "sim/run.hpp"
 
 namespace cohpack {
 
@@ -22,9 +23,10 @@ TimeStepCheck time_step_check(const Scene& scene, double min_R) {
   TimeStepCheck c;
   const double t_R = rayleigh_time(min_R, scene.material);
   c.ratio = scene.run.dt / t_R;
+  // %g, not %f: a dt of 1e300 is 1e+309 % of t_R, not a 310-digit number.
   char what[256];
   std::snprintf(what, sizeof what,
-                "run.dt = %g s is %.0f%% of the Rayleigh time of the smallest particle (%.3g s)",
+                "run.dt = %g s is %.3g%% of the Rayleigh time of the smallest particle (%.3g s)",
                 scene.run.dt, 100.0 * c.ratio, t_R);
   if (c.ratio > 0.5) {
     c.verdict = TimeStepVerdict::Refuse;
@@ -110,8 +112,9 @@ CheckReport check_scene(const Scene& s, double lz, double mean_R, double min_R, 
     rows.push_back({"Hooke contact time (pair)", t_c, "s", "independent of speed"});
   } else {
     t_c = hertz_contact_time(pp.R_star, pp.m_star, pp.Y_star, v_fall);
-    rows.push_back({"Hertz contact time (pair, free fall through lz)", t_c, "s",
-                    "impact speed " + std::to_string(v_fall) + " m/s"});
+    char speed[64];
+    std::snprintf(speed, sizeof speed, "impact speed %.6g m/s", v_fall);
+    rows.push_back({"Hertz contact time (pair, free fall through lz)", t_c, "s", speed});
   }
   rows.push_back({"steps per contact", t_c / s.run.dt, "-", ""});
 
@@ -135,7 +138,8 @@ CheckReport check_scene(const Scene& s, double lz, double mean_R, double min_R, 
   rows.push_back({"box lz (height)", lz, "m", s.box.lz ? "given" : "from initial_porosity"});
   rows.push_back({"smallest radius", min_R, "m", ""});
   rows.push_back({"largest radius", max_R, "m", ""});
-  const double steps = std::ceil(s.run.t_end / s.run.dt);
+  // As the run counts them (the scene loader refuses a count out of [1, kMaxSteps]).
+  const double steps = double(step_count(s.run.t_end, s.run.dt).value_or(0));
   const double N = double(count);
   rows.push_back({"steps to t_end", steps, "-", ""});
   rows.push_back(

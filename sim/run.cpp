@@ -298,9 +298,22 @@ RunResult run_simulation(const Scene& scene, System& sys, RunObserver& observer,
   const auto t0 = clock::now();
   const double dt = scene.run.dt;
   const std::int64_t first_step = sys.steps();
-  const std::int64_t last_step = std::int64_t(std::llround(scene.run.t_end / dt));
+  // The scene loader refuses step counts out of [1, kMaxSteps]; a Scene made otherwise is checked
+  // here too, before anything is written (no out-of-range double -> integer conversion).
+  const auto steps_of = [&](const char* key, double duration, std::int64_t least) {
+    const std::optional<std::int64_t> n = step_count(duration, dt);
+    if (!n || *n < least)
+      throw SceneError(scene.file.string(), 0, key, fmt(duration),
+                       "a duration of " + std::to_string(least) + " to " +
+                           std::to_string(kMaxSteps) + " steps of run.dt = " + fmt(dt) +
+                           " s (here " + fmt(duration / dt) + " steps)");
+    return *n;
+  };
+  const std::int64_t last_step = steps_of("run.t_end", scene.run.t_end, 1);
   const std::int64_t frame_steps =
-      scene.output.every > 0 ? std::max<std::int64_t>(1, std::llround(scene.output.every / dt)) : 0;
+      scene.output.every > 0
+          ? std::max<std::int64_t>(1, steps_of("output.every", scene.output.every, 0))
+          : 0;
   const std::int64_t settle_every = std::max<std::int64_t>(1, scene.run.settle_check_every);
   const double N = double(sys.state().size());
 

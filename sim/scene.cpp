@@ -4,6 +4,7 @@
 #include "sim/scene.hpp"
 
 #include "sim/fileio.hpp"
+#include "sim/run.hpp"
 
 #include <toml++/toml.h>
 #include <algorithm>
@@ -12,6 +13,7 @@
 #include <charconv>
 #include <climits>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <functional>
@@ -192,6 +194,15 @@ std::string format_double(double x) {
   std::string s = short_number(x);
   if (s.find_first_of(".eEni") == std::string::npos) s += ".0";
   return s;
+}
+
+// A count in messages, to 6 significant digits (1e+20, 1.23457e+15; 20).
+std::string step_phrase(double n) {
+  if (std::isnan(n)) return "nan";
+  if (std::isinf(n)) return n > 0 ? "inf" : "-inf";
+  std::array<char, 64> buf{};
+  std::snprintf(buf.data(), buf.size(), "%.6g", n);
+  return buf.data();
 }
 
 // One TOML value on one line: floats in shortest round-trip form, strings as basic strings.
@@ -626,6 +637,15 @@ Scene parse_scene(const std::string& text, const std::filesystem::path& file,
                                               valid_run_name));
     sc.run.dt = s.required("dt", s.number("dt", kPositive));
     sc.run.t_end = s.required("t_end", s.number("t_end", kPositive));
+    // The run takes t_end / dt steps (rounded, sim/run.hpp step_count): at least one, and a count
+    // an int64 and a double hold exactly (at most kMaxSteps).
+    if (sc.run.t_end < sc.run.dt)
+      s.fail("t_end", "a number >= run.dt (" + short_number(sc.run.dt) +
+                          " s): a run takes at least one step");
+    if (!step_count(sc.run.t_end, sc.run.dt))
+      s.fail("t_end", "a number of at most " + step_phrase(double(kMaxSteps)) +
+                          " steps of run.dt = " + short_number(sc.run.dt) +
+                          " s (t_end / dt = " + step_phrase(sc.run.t_end / sc.run.dt) + " steps)");
     sc.run.settle_speed = s.number("settle_speed", kNonNegative).value_or(0.0);
     sc.run.settle_check_every = s.integer("settle_check_every", 1).value_or(1000);
     sc.run.seed = static_cast<std::uint64_t>(s.integer("seed", 0).value_or(1));
@@ -767,6 +787,21 @@ Scene parse_scene(const std::string& text, const std::filesystem::path& file,
     o.dir = s.string("dir", "a non-empty string (a folder path)",
                      [](const std::string& v) { return !v.empty(); });
     o.every = s.number("every", kNonNegative).value_or(0.0);
+    if (o.every > 0) {
+      // A frame every round(every / dt) steps (at least 1), counted in an int with the first and
+      // the final frame.
+      const auto frame_steps = step_count(o.every, sc.run.dt);
+      if (!frame_steps)
+        s.fail("every", "a number >= 0 of at most " + step_phrase(double(kMaxSteps)) +
+                            " steps of run.dt = " + short_number(sc.run.dt) +
+                            " s (every / dt = " + step_phrase(o.every / sc.run.dt) + " steps)");
+      const std::int64_t last_step = *step_count(sc.run.t_end, sc.run.dt);
+      const std::int64_t frames = (last_step - 1) / std::max<std::int64_t>(1, *frame_steps) + 2;
+      if (frames > INT_MAX)
+        s.fail("every", "a number >= 0 giving at most " + std::to_string(INT_MAX) +
+                            " frames to run.t_end = " + short_number(sc.run.t_end) + " s (here " +
+                            std::to_string(frames) + " frames)");
+    }
     o.frames = s.boolean("frames").value_or(true);
     o.contacts = s.boolean("contacts").value_or(true);
     o.snapshots = s.boolean("snapshots").value_or(true);
