@@ -588,7 +588,7 @@ ParticleStress particle_stress(const State& s, const std::vector<ContactRecord>&
   for (std::size_t i = 0; i < s.size(); ++i) {
     const double V = 4.0 / 3.0 * std::numbers::pi * s.R[i] * s.R[i] * s.R[i];
     out.sigma[i] /= V;
-    out.pressure[i] = -out.sigma[i].trace() / 3.0;
+    out.pressure[i] = 0.0 - out.sigma[i].trace() / 3.0;  // +0, not -0, for a particle without load
   }
   return out;
 }
@@ -670,7 +670,7 @@ Analysis analyze(const State& s, const std::vector<ContactRecord>* contacts, con
       for (std::size_t i = 0; i < s.size(); ++i)
         sum += (4.0 / 3.0 * std::numbers::pi * s.R[i] * s.R[i] * s.R[i]) * a.stress.sigma[i];
       a.stress_mean = sum / V_bed;
-      a.pressure_mean = -a.stress_mean->trace() / 3.0;
+      a.pressure_mean = 0.0 - a.stress_mean->trace() / 3.0;
     }
   } else {
     a.contact_forces_known = false;

@@ -567,7 +567,10 @@ TEST_CASE("stress: a resting column, by hand: sigma_zz of the n-th from the top"
                  Vec3::UnitZ(), load + F_att, Vec3::Zero(), F_att, 0.0});
   }
   c.push_back({0, -5, Vec3(1e-4, 1e-4, 0), Vec3::UnitZ(), double(N) * W, Vec3::Zero(), 0.0, 0.0});
+  s.add(N, Vec3(5e-4, 5e-4, 5e-4), R, rho);  // a particle without contacts: pressure +0
   const ParticleStress st = particle_stress(s, c);
+  CHECK(st.pressure.back() == 0.0);
+  CHECK_FALSE(std::signbit(st.pressure.back()));
   for (int n = 1; n <= N; ++n) {  // n-th from the top
     const std::size_t i = std::size_t(N - n);
     INFO("n = " << n);
