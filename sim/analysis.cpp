@@ -510,17 +510,6 @@ std::vector<double> net_contact_force_magnitudes(const State& s) {
   return f;
 }
 
-std::vector<double> normal_force_magnitudes(const std::vector<ContactRecord>& contacts,
-                                            bool include_walls) {
-  std::vector<double> f;
-  for (const ContactRecord& c : contacts) {
-    if (!(c.d > 0)) continue;
-    if (c.j < 0 && !include_walls) continue;
-    f.push_back(std::abs(c.F_n - c.F_coh));
-  }
-  return f;
-}
-
 std::vector<double> net_normal_forces(const std::vector<ContactRecord>& contacts,
                                       bool include_walls) {
   std::vector<double> f;
@@ -529,6 +518,13 @@ std::vector<double> net_normal_forces(const std::vector<ContactRecord>& contacts
     if (c.j < 0 && !include_walls) continue;
     f.push_back(c.F_n - c.F_coh);
   }
+  return f;
+}
+
+std::vector<double> normal_force_magnitudes(const std::vector<ContactRecord>& contacts,
+                                            bool include_walls) {
+  std::vector<double> f = net_normal_forces(contacts, include_walls);
+  for (double& v : f) v = std::abs(v);
   return f;
 }
 

@@ -41,6 +41,17 @@ const std::vector<std::string>& camera_presets() {
   return presets;
 }
 
+namespace {
+// The colour at s in [0, 1] (clamped) of a map given by evenly spaced stops, linearly interpolated.
+template <std::size_t N>
+void interpolate_stops(const std::array<std::array<double, 3>, N>& stops, double s, double rgb[3]) {
+  s = std::clamp(s, 0.0, 1.0) * double(N - 1);
+  const std::size_t k = std::min<std::size_t>(std::size_t(s), N - 2);
+  const double u = s - double(k);
+  for (int c = 0; c < 3; ++c) rgb[c] = (1 - u) * stops[k][c] + u * stops[k + 1][c];
+}
+}  // namespace
+
 void diverging_rgb(double s, double rgb[3]) {
   // Moreland's cool-warm map (ParaView's default diverging one), 9 stops: blue - white - red.
   static constexpr std::array<std::array<double, 3>, 9> stops = {{{0.2298, 0.2987, 0.7537},
@@ -52,10 +63,7 @@ void diverging_rgb(double s, double rgb[3]) {
                                                                   {0.9654, 0.5783, 0.4549},
                                                                   {0.8889, 0.3919, 0.3014},
                                                                   {0.7057, 0.0156, 0.1502}}};
-  s = std::clamp(std::isfinite(s) ? s : 0.5, 0.0, 1.0) * double(stops.size() - 1);
-  const std::size_t k = std::min<std::size_t>(std::size_t(s), stops.size() - 2);
-  const double u = s - double(k);
-  for (int c = 0; c < 3; ++c) rgb[c] = (1 - u) * stops[k][c] + u * stops[k + 1][c];
+  interpolate_stops(stops, std::isfinite(s) ? s : 0.5, rgb);
 }
 
 void colormap_rgb(double s, double rgb[3]) {
@@ -70,10 +78,7 @@ void colormap_rgb(double s, double rgb[3]) {
                                                                    {0.4275, 0.8039, 0.3490},
                                                                    {0.7059, 0.8706, 0.1725},
                                                                    {0.9922, 0.9059, 0.1451}}};
-  s = std::clamp(std::isfinite(s) ? s : 0.0, 0.0, 1.0) * double(stops.size() - 1);
-  const std::size_t k = std::min<std::size_t>(std::size_t(s), stops.size() - 2);
-  const double u = s - double(k);
-  for (int c = 0; c < 3; ++c) rgb[c] = (1 - u) * stops[k][c] + u * stops[k + 1][c];
+  interpolate_stops(stops, std::isfinite(s) ? s : 0.0, rgb);
 }
 
 namespace {
