@@ -416,12 +416,21 @@ fi
 
 log "2. $outdir/open_in_paraview.py under xvfb-run -a pvpython --screenshot"
 size="${COHPACK_PV_SIZE:-1600x1200}"
-set +e
-in_root xvfb-run -a -s "-screen 0 ${size}x24" pvpython --no-mpi "$outdir/open_in_paraview.py" \
-  --screenshot "$wroot/shot.png" > >(tee "$work/shot.out") 2> >(tee "$work/shot.err" >&2)
-shot_rc=$?
-set -e
-sleep 0.2  # let the tee processes finish
+# On a loaded machine pvpython can reach for the display before Xvfb is up ("bad X server
+# connection", seen while CI ran beside it): that, and only that, is tried again, up to 3 times.
+for attempt in 1 2 3; do
+  set +e
+  in_root xvfb-run -a -s "-screen 0 ${size}x24" pvpython --no-mpi "$outdir/open_in_paraview.py" \
+    --screenshot "$wroot/shot.png" > >(tee "$work/shot.out") 2> >(tee "$work/shot.err" >&2)
+  shot_rc=$?
+  set -e
+  sleep 0.2  # let the tee processes finish
+  if ((shot_rc == 0)) || ! grep -q "bad X server connection" "$work/shot.err" "$work/shot.out"; then
+    break
+  fi
+  echo "(X server not ready for pvpython, attempt $attempt of 3)"
+  sleep 2
+done
 if ((shot_rc != 0)); then fail "open_in_paraview.py exited with $shot_rc"; fi
 if grep -Eq "$error_pattern" "$work/shot.err" "$work/shot.out"; then
   fail "reader error messages in open_in_paraview.py:"
