@@ -268,7 +268,7 @@ int cmd_run(const RunRequest& req) {
     char buf[512];
     std::snprintf(buf, sizeof buf, "%s %s -> %s  (dt %g s, t_end %g s, skin %g m, %s)",
                   resuming ? "resume" : "run", scene.run.name.c_str(), out.string().c_str(),
-                  scene.run.dt, scene.run.t_end, sys.params().skin, to_string(scene.contact.model));
+                  sys.params().dt, scene.run.t_end, sys.skin(), to_string(scene.contact.model));
     console.say(buf);
     if (resuming) {
       std::snprintf(buf, sizeof buf, "resumed at step %lld (t = %g s), frame %zu, %d threads",

@@ -655,17 +655,17 @@ CohesionRatios cohesion_ratios(const Scene& scene) {
   }
   const RadiusStats st = radius_stats(radii);
   const CheckReport rep = check_scene(scene, lz, st.mean, st.min, st.max, radii.size());
+  const SceneNumbers& n = rep.numbers;
   CohesionRatios r;
   r.mean_radius = st.mean;
-  const auto row = [&](const std::string& name) -> std::optional<double> {
-    for (const CheckRow& row : rep.rows)
-      if (row.name == name) return row.value;
-    return std::nullopt;
+  r.weight = n.weight;
+  const auto over_weight = [&](std::optional<double> F) -> std::optional<double> {
+    if (!F) return std::nullopt;
+    return *F / n.weight;
   };
-  r.weight = row("particle weight").value_or(0);
-  r.sjkr_over_weight = row("SJKR / weight");
-  r.vdw_over_weight = row("vdW at h_min / weight");
-  r.vdw_jump_over_weight = row("vdW jump / weight");
+  r.sjkr_over_weight = over_weight(n.sjkr_force);
+  r.vdw_over_weight = over_weight(n.vdw_force);
+  r.vdw_jump_over_weight = over_weight(n.vdw_jump);
   return r;
 }
 

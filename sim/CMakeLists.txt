@@ -15,6 +15,7 @@ add_library(cohpack_sim STATIC
   system.cpp
   run.cpp
   check.cpp
+  frame_arrays.cpp
   analysis.cpp
 )
 target_include_directories(cohpack_sim PUBLIC ${PROJECT_SOURCE_DIR})

@@ -48,102 +48,132 @@ double resting_overlap(const Scene& s, const PairParams& p, double W) {
 }
 }  // namespace
 
-CheckReport check_scene(const Scene& s, double lz, double mean_R, double min_R, double max_R,
-                        std::size_t count) {
-  CheckReport rep;
-  auto& rows = rep.rows;
+namespace {
+SceneNumbers scene_numbers(const Scene& s, double lz, double mean_R, double min_R, double max_R,
+                           std::size_t count) {
+  SceneNumbers n;
   const Material& mat = s.material;
   const double R = mean_R;
-  const double m = sphere_mass(mat.density, R);
+  n.R = R;
+  n.m = sphere_mass(mat.density, R);
   const double g = s.gravity.norm();
-  const double W = m * g;
+  n.weight = n.m * g;
   PairParams pp;
   pp.Y_star = effective_youngs_modulus(mat, mat);
   pp.G_star = effective_shear_modulus(mat, mat);
   pp.beta = damping_beta(mat.restitution);
   pp.v_ch = s.contact.characteristic_velocity;
   pp.R_star = effective_radius(R, R);
-  pp.m_star = effective_mass(m, m);
+  pp.m_star = effective_mass(n.m, n.m);
   set_pair_constants(pp);
   PairParams wall = pp;
   wall.R_star = R;
-  wall.m_star = m;
+  wall.m_star = n.m;
   set_pair_constants(wall);
+  n.Y_star = pp.Y_star;
+  n.G_star = pp.G_star;
+  n.beta = pp.beta;
 
-  rows.push_back({"Y* (effective Young's modulus)", pp.Y_star, "Pa", ""});
-  rows.push_back({"G* (effective shear modulus)", pp.G_star, "Pa", ""});
-  rows.push_back({"beta (damping from e)", pp.beta, "-", ""});
-  rows.push_back({"mean radius", R, "m", ""});
-  rows.push_back({"particle mass (mean radius)", m, "kg", ""});
-  rows.push_back({"particle weight", W, "N", ""});
+  // A typical overlap in a settled bed: the resting one on the floor.
+  n.d_rest = resting_overlap(s, wall, n.weight);
+  const double d = n.d_rest;
+  const NormalForce nf = s.contact.model == NormalModel::Hooke ? HookeNormal::evaluate(d, 0.0, pp)
+                                                               : HertzNormal::evaluate(d, 0.0, pp);
+  n.k_n = nf.F_el / d;
+  n.g_n = s.contact.model == NormalModel::Hooke
+              ? hooke_damping(pp.m_star, n.k_n, pp.beta)
+              : -2.0 * std::sqrt(5.0 / 6.0) * pp.beta *
+                    std::sqrt(2.0 * pp.Y_star * std::sqrt(pp.R_star * d) * pp.m_star);
+  n.k_t = nf.k_t;
 
-  const double d_rest = resting_overlap(s, wall, W);
-  const double d_typ = d_rest;  // a typical overlap in a settled bed: the resting one on the floor
-  const auto normal_at = [&](const PairParams& p, double d) {
-    return s.contact.model == NormalModel::Hooke ? HookeNormal::evaluate(d, 0.0, p)
-                                                 : HertzNormal::evaluate(d, 0.0, p);
-  };
-  const NormalForce nf = normal_at(pp, d_typ);
-  const double k_n = nf.F_el / d_typ;
-  const double g_n =
-      s.contact.model == NormalModel::Hooke
-          ? hooke_damping(pp.m_star, k_n, pp.beta)
-          : -2.0 * std::sqrt(5.0 / 6.0) * pp.beta *
-                std::sqrt(2.0 * pp.Y_star * std::sqrt(pp.R_star * d_typ) * pp.m_star);
-  rows.push_back({"resting overlap on the floor d_rest", d_rest, "m", "k_n(d) d = m g"});
-  rows.push_back({"d_rest / R", d_rest / R, "-", ""});
-  rows.push_back({"k_n (pair, at d_rest)", k_n, "N/m", ""});
-  rows.push_back({"g_n (pair, at d_rest)", g_n, "kg/s", ""});
-  rows.push_back({"k_t (pair, at d_rest)", nf.k_t, "N/m", ""});
-
-  const double t_R = rayleigh_time(min_R, mat);
-  rows.push_back({"Rayleigh time t_R (smallest particle)", t_R, "s", ""});
-  rows.push_back({"dt / t_R", s.run.dt / t_R, "-", "keep below ~0.2-0.3"});
-  if (const TimeStepCheck c = time_step_check(s, min_R); c.verdict != TimeStepVerdict::Ok)
-    rep.warnings.push_back(c.message);
-
+  n.t_R = rayleigh_time(min_R, mat);
+  n.dt_over_t_R = s.run.dt / n.t_R;
   // Largest impact speed: free fall through the box height.
-  const double v_fall = std::sqrt(2.0 * g * lz);
-  double t_c;
+  n.impact_speed = std::sqrt(2.0 * g * lz);
   if (s.contact.model == NormalModel::Hooke) {
     const double kh = hooke_stiffness(pp.R_star, pp.m_star, pp.Y_star, pp.v_ch);
     const double gh = hooke_damping(pp.m_star, kh, pp.beta);
-    t_c = std::numbers::pi / std::sqrt(kh / pp.m_star - std::pow(gh / (2.0 * pp.m_star), 2.0));
-    rows.push_back({"Hooke contact time (pair)", t_c, "s", "independent of speed"});
+    n.t_contact =
+        std::numbers::pi / std::sqrt(kh / pp.m_star - std::pow(gh / (2.0 * pp.m_star), 2.0));
   } else {
-    t_c = hertz_contact_time(pp.R_star, pp.m_star, pp.Y_star, v_fall);
-    char speed[64];
-    std::snprintf(speed, sizeof speed, "impact speed %.6g m/s", v_fall);
-    rows.push_back({"Hertz contact time (pair, free fall through lz)", t_c, "s", speed});
+    n.t_contact = hertz_contact_time(pp.R_star, pp.m_star, pp.Y_star, n.impact_speed);
   }
-  rows.push_back({"steps per contact", t_c / s.run.dt, "-", ""});
+  n.steps_per_contact = n.t_contact / s.run.dt;
 
-  if (s.contact.cohesion == Cohesion::Sjkr) {
-    const double A = sjkr_area_sphere_sphere(2 * R - d_rest, R, R);
-    const double F = sjkr_force(s.contact.cohesion_energy_density, A);
-    rows.push_back({"SJKR force at d_rest (pair)", F, "N", ""});
-    rows.push_back({"SJKR / weight", F / W, "-", "k taken in J/m^3 as LIGGGHTS"});
-  }
+  if (s.contact.cohesion == Cohesion::Sjkr)
+    n.sjkr_force =
+        sjkr_force(s.contact.cohesion_energy_density, sjkr_area_sphere_sphere(2 * R - d, R, R));
   if (s.contact.van_der_waals) {
     const VdwParams vp{s.contact.hamaker, s.contact.h_min, s.contact.vdw_cutoff};
-    const double F0 = vdw_sphere_sphere(vp.h_min, R, R, vp);
-    const double Fc = vdw_sphere_sphere(vp.cutoff, R, R, vp);
-    rows.push_back({"vdW force at h_min (pair)", F0, "N", ""});
-    rows.push_back({"vdW at h_min / weight", F0 / W, "-", ""});
-    rows.push_back({"vdW jump at the cut-off gap", Fc, "N", "force cut (not shifted) there"});
-    rows.push_back({"vdW jump / weight", Fc / W, "-", ""});
+    n.vdw_force = vdw_sphere_sphere(vp.h_min, R, R, vp);
+    n.vdw_jump = vdw_sphere_sphere(vp.cutoff, R, R, vp);
   }
-  rows.push_back({"box lx", s.box.lx, "m", ""});
-  rows.push_back({"box ly", s.box.ly, "m", ""});
-  rows.push_back({"box lz (height)", lz, "m", s.box.lz ? "given" : "from initial_porosity"});
-  rows.push_back({"smallest radius", min_R, "m", ""});
-  rows.push_back({"largest radius", max_R, "m", ""});
+  n.lx = s.box.lx;
+  n.ly = s.box.ly;
+  n.lz = lz;
+  n.lz_given = s.box.lz.has_value();
+  n.min_R = min_R;
+  n.max_R = max_R;
   // As the run counts them (the scene loader refuses a count out of [1, kMaxSteps]).
-  const double steps = double(step_count(s.run.t_end, s.run.dt).value_or(0));
-  const double N = double(count);
-  rows.push_back({"steps to t_end", steps, "-", ""});
-  rows.push_back(
-      {"cost (upper bound)", steps * N, "particle-steps", "settling may stop it sooner"});
+  n.steps = double(step_count(s.run.t_end, s.run.dt).value_or(0));
+  n.particles = double(count);
+  return n;
+}
+
+std::vector<CheckRow> check_rows(const SceneNumbers& n, NormalModel model) {
+  std::vector<CheckRow> rows = {
+      {"Y* (effective Young's modulus)", n.Y_star, "Pa", ""},
+      {"G* (effective shear modulus)", n.G_star, "Pa", ""},
+      {"beta (damping from e)", n.beta, "-", ""},
+      {"mean radius", n.R, "m", ""},
+      {"particle mass (mean radius)", n.m, "kg", ""},
+      {"particle weight", n.weight, "N", ""},
+      {"resting overlap on the floor d_rest", n.d_rest, "m", "k_n(d) d = m g"},
+      {"d_rest / R", n.d_rest / n.R, "-", ""},
+      {"k_n (pair, at d_rest)", n.k_n, "N/m", ""},
+      {"g_n (pair, at d_rest)", n.g_n, "kg/s", ""},
+      {"k_t (pair, at d_rest)", n.k_t, "N/m", ""},
+      {"Rayleigh time t_R (smallest particle)", n.t_R, "s", ""},
+      {"dt / t_R", n.dt_over_t_R, "-", "keep below ~0.2-0.3"},
+  };
+  if (model == NormalModel::Hooke) {
+    rows.push_back({"Hooke contact time (pair)", n.t_contact, "s", "independent of speed"});
+  } else {
+    char speed[64];
+    std::snprintf(speed, sizeof speed, "impact speed %.6g m/s", n.impact_speed);
+    rows.push_back({"Hertz contact time (pair, free fall through lz)", n.t_contact, "s", speed});
+  }
+  rows.push_back({"steps per contact", n.steps_per_contact, "-", ""});
+  if (n.sjkr_force) {
+    rows.push_back({"SJKR force at d_rest (pair)", *n.sjkr_force, "N", ""});
+    rows.push_back(
+        {"SJKR / weight", *n.sjkr_force / n.weight, "-", "k taken in J/m^3 as LIGGGHTS"});
+  }
+  if (n.vdw_force) {
+    rows.push_back({"vdW force at h_min (pair)", *n.vdw_force, "N", ""});
+    rows.push_back({"vdW at h_min / weight", *n.vdw_force / n.weight, "-", ""});
+    rows.push_back(
+        {"vdW jump at the cut-off gap", *n.vdw_jump, "N", "force cut (not shifted) there"});
+    rows.push_back({"vdW jump / weight", *n.vdw_jump / n.weight, "-", ""});
+  }
+  rows.push_back({"box lx", n.lx, "m", ""});
+  rows.push_back({"box ly", n.ly, "m", ""});
+  rows.push_back({"box lz (height)", n.lz, "m", n.lz_given ? "given" : "from initial_porosity"});
+  rows.push_back({"smallest radius", n.min_R, "m", ""});
+  rows.push_back({"largest radius", n.max_R, "m", ""});
+  rows.push_back({"steps to t_end", n.steps, "-", ""});
+  rows.push_back({"cost (upper bound)", n.cost(), "particle-steps", "settling may stop it sooner"});
+  return rows;
+}
+}  // namespace
+
+CheckReport check_scene(const Scene& s, double lz, double mean_R, double min_R, double max_R,
+                        std::size_t count) {
+  CheckReport rep;
+  rep.numbers = scene_numbers(s, lz, mean_R, min_R, max_R, count);
+  rep.rows = check_rows(rep.numbers, s.contact.model);
+  if (const TimeStepCheck c = time_step_check(s, min_R); c.verdict != TimeStepVerdict::Ok)
+    rep.warnings.push_back(c.message);
   return rep;
 }
 

@@ -55,7 +55,7 @@ SolverParams solver_params(const Scene& scene, const Box& box) {
   p.rolling = scene.contact.rolling == Rolling::Cdt;
   p.wall_sjkr = scene.walls.cohesion;
   p.wall_vdw = scene.walls.van_der_waals;
-  p.skin = scene.run.skin.value_or(0.0);
+  p.skin = scene.run.skin;
   p.threads = scene.run.threads;
   return p;
 }
@@ -212,9 +212,9 @@ void speed_warnings(const System& sys, RunObserver& observer, bool& warned_conta
       warned_contact_time = true;
     }
   }
-  if (!warned_skin && v_max * dt * 10.0 > 0.5 * p.skin) {
+  if (!warned_skin && v_max * dt * 10.0 > 0.5 * sys.skin()) {
     observer.on_warning("the fastest particle (" + fmt(v_max) + " m/s) " + where(sys) +
-                        " crosses half the skin (" + fmt(p.skin) +
+                        " crosses half the skin (" + fmt(sys.skin()) +
                         " m) in under 10 steps: raise run.skin");
     warned_skin = true;
   }
@@ -296,7 +296,7 @@ RunResult run_simulation(const Scene& scene, System& sys, RunObserver& observer,
                          const RunOptions& options) {
   using clock = std::chrono::steady_clock;
   const auto t0 = clock::now();
-  const double dt = scene.run.dt;
+  const double dt = sys.params().dt;  // the System's, from scene.run.dt through solver_params
   const std::int64_t first_step = sys.steps();
   // The scene loader refuses step counts out of [1, kMaxSteps]; a Scene made otherwise is checked
   // here too, before anything is written (no out-of-range double -> integer conversion).
@@ -467,11 +467,15 @@ nlohmann::json run_summary(const Scene& scene, const InitialBed& bed, const Syst
     j["inputs"] = nlohmann::json::parse(js.str());
   }
   j["inputs"]["scene_file"] = scene.file.string();
-  j["bed"] = {{"particles", sys.state().size()}, {"box", {bed.box.lx, bed.box.ly, bed.box.lz}},
-              {"radius_mean", bed.radii.mean},   {"radius_std", bed.radii.std},
-              {"radius_min", bed.radii.min},     {"radius_max", bed.radii.max},
-              {"inserted", bed.inserted},        {"seed", scene.run.seed},
-              {"skin", sys.params().skin}};
+  j["bed"] = {{"particles", sys.state().size()},
+              {"box", {bed.box.lx, bed.box.ly, bed.box.lz}},
+              {"radius_mean", bed.radii.mean},
+              {"radius_std", bed.radii.std},
+              {"radius_min", bed.radii.min},
+              {"radius_max", bed.radii.max},
+              {"inserted", bed.inserted},
+              {"seed", scene.run.seed},
+              {"skin", sys.skin()}};
   j["run"] = {{"steps", r.steps},
               {"time", r.time},
               {"stop_reason", to_string(r.stop)},

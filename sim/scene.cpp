@@ -4,6 +4,7 @@
 #include "sim/scene.hpp"
 
 #include "sim/fileio.hpp"
+#include "sim/frame_arrays.hpp"
 #include "sim/run.hpp"
 
 #include <toml++/toml.h>
@@ -23,60 +24,43 @@
 #include <sstream>
 #include <string_view>
 #include <system_error>
+#include <type_traits>
 #include <utility>
 
 namespace cohpack {
 
+namespace {
+template <class E, std::size_t N>
+const char* name_of(const std::array<EnumName<E>, N>& names, E value) {
+  for (const auto& n : names)
+    if (n.value == value) return n.name.data();  // string literals: NUL-terminated
+  return "?";
+}
+}  // namespace
+
 const char* to_string(Distribution d) {
-  switch (d) {
-    case Distribution::Mono:
-      return "mono";
-    case Distribution::Uniform:
-      return "uniform";
-    case Distribution::Gaussian:
-      return "gaussian";
-  }
-  return "?";
+  return name_of(kDistributionNames, d);
 }
-
 const char* to_string(NormalModel m) {
-  switch (m) {
-    case NormalModel::Hertz:
-      return "hertz";
-    case NormalModel::Hooke:
-      return "hooke";
-  }
-  return "?";
+  return name_of(kNormalModelNames, m);
 }
-
 const char* to_string(Cohesion c) {
-  switch (c) {
-    case Cohesion::None:
-      return "none";
-    case Cohesion::Sjkr:
-      return "sjkr";
-  }
-  return "?";
+  return name_of(kCohesionNames, c);
 }
-
 const char* to_string(Rolling r) {
-  switch (r) {
-    case Rolling::None:
-      return "none";
-    case Rolling::Cdt:
-      return "cdt";
-  }
-  return "?";
+  return name_of(kRollingNames, r);
+}
+const char* to_string(VtkEncoding e) {
+  return name_of(kVtkEncodingNames, e);
+}
+const char* to_string(View v) {
+  return name_of(kViewNames, v);
 }
 
-const char* to_string(VtkEncoding e) {
-  switch (e) {
-    case VtkEncoding::Inline:
-      return "inline";
-    case VtkEncoding::RawAppended:
-      return "raw-appended";
-  }
-  return "?";
+std::optional<View> parse_view(std::string_view name) {
+  for (const auto& n : kViewNames)
+    if (n.name == name) return n.value;
+  return std::nullopt;
 }
 
 namespace {
@@ -112,43 +96,34 @@ namespace {
 
 constexpr std::string_view kMissing = "missing required key";
 
-// The schema: sections and their keys, in the order the resolved scene is written.
-struct SectionSchema {
+class Section;
+
+// One scene key, defined once: its name, how it is read (parsed, checked and stored in the Scene;
+// an absent key keeps the Scene's default) and how it is written into the resolved scene.
+struct KeyDef {
   std::string_view name;
-  std::vector<std::string_view> keys;
+  std::function<void(const Section&, std::string_view key, Scene&)> read;
+  std::function<void(const Scene&, std::string_view key, toml::table&)> write;
 };
 
-const std::vector<SectionSchema>& schema() {
-  static const std::vector<SectionSchema> s = {
-      {"run",
-       {"name", "dt", "t_end", "settle_speed", "settle_check_every", "seed", "threads", "skin",
-        "max_overlap"}},
-      {"box", {"lx", "ly", "lz", "initial_porosity"}},
-      {"particles",
-       {"count", "distribution", "radius", "width", "sigma", "truncate", "initial_state"}},
-      {"material",
-       {"density", "youngs_modulus", "poisson_ratio", "restitution", "friction",
-        "rolling_friction"}},
-      {"contact",
-       {"model", "characteristic_velocity", "cohesion", "cohesion_energy_density", "van_der_waals",
-        "hamaker", "h_min", "vdw_cutoff", "rolling"}},
-      {"walls", {"cohesion", "van_der_waals"}},
-      {"gravity", {"g"}},
-      {"output",
-       {"dir", "every", "frames", "contacts", "snapshots", "plots", "color_by", "render_every",
-        "views", "image_width", "image_height", "checkpoint_every", "vtk_encoding"}},
-  };
-  return s;
-}
+// A section: its keys in the order they are read and written, and the checks across its keys,
+// run once they are all read (a section may rely on the sections before it).
+struct SectionDef {
+  std::string_view name;
+  std::vector<KeyDef> keys;
+  std::function<void(const Section&, Scene&)> check;
+};
 
-const SectionSchema* find_section(std::string_view name) {
+const std::vector<SectionDef>& schema();
+
+const SectionDef* find_section(std::string_view name) {
   for (const auto& s : schema())
     if (s.name == name) return &s;
   return nullptr;
 }
 
-bool has_key(const SectionSchema& s, std::string_view key) {
-  return std::find(s.keys.begin(), s.keys.end(), key) != s.keys.end();
+bool has_key(const SectionDef& s, std::string_view key) {
+  return std::any_of(s.keys.begin(), s.keys.end(), [&](const KeyDef& k) { return k.name == key; });
 }
 
 template <class Range>
@@ -163,14 +138,23 @@ std::string join(const Range& items, std::string_view quote = "") {
   return out;
 }
 
+template <class E, std::size_t N>
+std::string one_of(const std::array<EnumName<E>, N>& names) {
+  std::vector<std::string_view> list;
+  for (const auto& n : names) list.push_back(n.name);
+  return "one of " + join(list, "\"");
+}
+
 std::string unknown_section_phrase() {
   std::vector<std::string_view> names;
   for (const auto& s : schema()) names.push_back(s.name);
   return "unknown key: expected one of " + join(names);
 }
 
-std::string unknown_key_phrase(const SectionSchema& s) {
-  return "unknown key: expected one of " + join(s.keys);
+std::string unknown_key_phrase(const SectionDef& s) {
+  std::vector<std::string_view> names;
+  for (const auto& k : s.keys) names.push_back(k.name);
+  return "unknown key: expected one of " + join(names);
 }
 
 std::string trim(std::string_view s) {
@@ -285,9 +269,9 @@ const Check kNonNegative{"a number >= 0", [](double x) { return x >= 0; }};
 // Reads and checks the keys of one section; `table` is null when the section is absent.
 class Section {
  public:
-  Section(const Context& ctx, const toml::table& root, std::string_view name)
-      : ctx_(ctx), schema_(*find_section(name)), name_(name) {
-    const toml::node* n = root.get(name);
+  Section(const Context& ctx, const toml::table& root, const SectionDef& def)
+      : ctx_(ctx), schema_(def), name_(def.name) {
+    const toml::node* n = root.get(def.name);
     if (!n) return;
     table_ = n->as_table();
     if (!table_) ctx_.fail(name_, *n, "a table ([" + name_ + "])");
@@ -304,6 +288,7 @@ class Section {
     if (bad) ctx_.fail(full(bad_key), *bad, unknown_key_phrase(schema_));
   }
 
+  const Context& context() const { return ctx_; }
   std::string full(std::string_view key) const { return name_ + "." + std::string(key); }
   const toml::node* get(std::string_view key) const { return table_ ? table_->get(key) : nullptr; }
   bool present(std::string_view key) const { return get(key) != nullptr; }
@@ -314,12 +299,6 @@ class Section {
 
   [[noreturn]] void missing(std::string_view key, std::string_view expected = kMissing) const {
     throw SceneError(ctx_.file, ctx_.line_of(table_), full(key), "", std::string(expected));
-  }
-
-  template <class T>
-  T required(std::string_view key, std::optional<T> v) const {
-    if (!v) missing(key);
-    return *v;
   }
 
   std::optional<double> number(std::string_view key, const Check& check) const {
@@ -371,24 +350,21 @@ class Section {
     return s->get();
   }
 
-  template <class E>
+  template <class E, std::size_t N>
   std::optional<E> enumeration(std::string_view key,
-                               std::initializer_list<std::pair<std::string_view, E>> names) const {
+                               const std::array<EnumName<E>, N>& names) const {
     const toml::node* n = get(key);
     if (!n) return std::nullopt;
-    std::vector<std::string_view> list;
-    for (const auto& [s, e] : names) list.push_back(s);
-    const std::string phrase = "one of " + join(list, "\"");
     const auto* s = n->as_string();
-    if (!s) fail(key, phrase);
+    if (!s) fail(key, one_of(names));
     for (const auto& [name, e] : names)
       if (s->get() == name) return e;
-    fail(key, phrase);
+    fail(key, one_of(names));
   }
 
  private:
   const Context& ctx_;
-  const SectionSchema& schema_;
+  const SectionDef& schema_;
   std::string name_;
   const toml::table* table_ = nullptr;
 };
@@ -433,7 +409,7 @@ void apply_override(toml::table& root, const std::string& spec, Context& ctx) {
   if (parsed.size() != 1 || !parsed.get("v"))
     throw SceneError("--set", 0, lhs, value, "a single TOML value");
 
-  const SectionSchema* s = find_section(section);
+  const SectionDef* s = find_section(section);
   if (!s) throw SceneError("--set", 0, lhs, value, unknown_section_phrase());
   if (!has_key(*s, key)) throw SceneError("--set", 0, lhs, value, unknown_key_phrase(*s));
 
@@ -448,125 +424,433 @@ void apply_override(toml::table& root, const std::string& spec, Context& ctx) {
   ctx.overrides[lhs] = value;
 }
 
-Vec3 read_gravity(const Section& sec) {
-  const toml::node* n = sec.get("g");
-  if (!n) return Vec3(0, 0, -9.81);
-  const std::string phrase = "an array of 3 numbers [gx, gy, gz]";
-  const auto* a = n->as_array();
-  if (!a || a->size() != 3) sec.fail("g", phrase);
-  Vec3 g;
-  for (std::size_t i = 0; i < 3; ++i) {
-    const toml::node& e = *a->get(i);
-    if (const auto* f = e.as_floating_point())
-      g[static_cast<Eigen::Index>(i)] = f->get();
-    else if (const auto* k = e.as_integer())
-      g[static_cast<Eigen::Index>(i)] = static_cast<double>(k->get());
-    else
-      sec.fail("g", phrase);
-    if (!std::isfinite(g[static_cast<Eigen::Index>(i)])) sec.fail("g", phrase);
+// ---- the keys -------------------------------------------------------------------------------
+
+enum class Need { Optional, Required };
+
+template <class T>
+struct IsOptional : std::false_type {};
+template <class T>
+struct IsOptional<std::optional<T>> : std::true_type {};
+
+// A value of the Scene into the resolved scene's table (an empty optional is left out).
+template <class T>
+void put(toml::table& t, std::string_view key, const T& v) {
+  if constexpr (IsOptional<T>::value) {
+    if (v) put(t, key, *v);
+  } else if constexpr (std::is_same_v<T, bool> || std::is_same_v<T, double> ||
+                       std::is_same_v<T, std::string>) {
+    t.insert_or_assign(key, v);
+  } else if constexpr (std::is_integral_v<T>) {
+    t.insert_or_assign(key, static_cast<std::int64_t>(v));
+  } else if constexpr (std::is_enum_v<T>) {
+    t.insert_or_assign(key, std::string(to_string(v)));
+  } else {
+    static_assert(std::is_same_v<T, std::filesystem::path>, "no TOML form for this type");
+    t.insert_or_assign(key, v.string());
   }
-  return g;
 }
 
-std::vector<std::string> read_views(const Section& sec) {
-  const toml::node* n = sec.get("views");
-  if (!n) return {"iso"};
-  const std::string phrase = "an array of strings, each one of \"iso\", \"front\", \"top\"";
-  const auto* a = n->as_array();
-  if (!a) sec.fail("views", phrase);
-  std::vector<std::string> views;
-  for (const auto& e : *a) {
-    const auto* s = e.as_string();
-    if (!s || (s->get() != "iso" && s->get() != "front" && s->get() != "top"))
-      sec.fail("views", phrase);
-    views.push_back(s->get());
+// The key builders take the Scene field as a generic accessor, so one lambda serves the reader
+// (Scene&) and the writer (const Scene&): [](auto& sc) -> auto& { return sc.run.dt; }.
+template <class Field>
+auto writer(Field field) {
+  return [=](const Scene& sc, std::string_view key, toml::table& t) { put(t, key, field(sc)); };
+}
+
+template <class Field>
+void store(Field field, Scene& sc, const Section& s, std::string_view key, auto value, Need need) {
+  if (!value && need == Need::Required) s.missing(key);
+  using T = std::remove_reference_t<decltype(field(sc))>;
+  if (value) {
+    if constexpr (IsOptional<T>::value)
+      field(sc) = static_cast<typename T::value_type>(*value);
+    else
+      field(sc) = static_cast<T>(*value);
   }
-  return views;
+}
+
+template <class Field>
+KeyDef number_key(std::string_view name, Field field, Check check, Need need = Need::Optional) {
+  return {name,
+          [=](const Section& s, std::string_view key, Scene& sc) {
+            store(field, sc, s, key, s.number(key, check), need);
+          },
+          writer(field)};
+}
+
+template <class Field>
+KeyDef integer_key(std::string_view name, Field field, std::int64_t lo,
+                   std::int64_t hi = std::numeric_limits<std::int64_t>::max()) {
+  return {name,
+          [=](const Section& s, std::string_view key, Scene& sc) {
+            store(field, sc, s, key, s.integer(key, lo, hi), Need::Optional);
+          },
+          writer(field)};
+}
+
+template <class Field>
+KeyDef bool_key(std::string_view name, Field field) {
+  return {name,
+          [=](const Section& s, std::string_view key, Scene& sc) {
+            store(field, sc, s, key, s.boolean(key), Need::Optional);
+          },
+          writer(field)};
+}
+
+template <class Field, class E, std::size_t N>
+KeyDef enum_key(std::string_view name, Field field, const std::array<EnumName<E>, N>& names,
+                Need need = Need::Optional) {
+  return {name,
+          [=](const Section& s, std::string_view key, Scene& sc) {
+            store(field, sc, s, key, s.enumeration(key, names), need);
+          },
+          writer(field)};
+}
+
+template <class Field>
+KeyDef string_key(std::string_view name, Field field, std::string phrase,
+                  std::function<bool(const std::string&)> ok, Need need = Need::Optional) {
+  return {name,
+          [=](const Section& s, std::string_view key, Scene& sc) {
+            store(field, sc, s, key, s.string(key, phrase, ok), need);
+          },
+          writer(field)};
+}
+
+// The key written into the resolved scene only when `when` holds (values that mean nothing for
+// the scene's choices, e.g. a Gaussian sigma for a mono bed, are left out unless set).
+KeyDef only_when(KeyDef k, std::function<bool(const Scene&)> when) {
+  auto write = std::move(k.write);
+  k.write = [write = std::move(write), when = std::move(when)](
+                const Scene& sc, std::string_view key, toml::table& t) {
+    if (when(sc)) write(sc, key, t);
+  };
+  return k;
+}
+
+KeyDef gravity_key() {
+  return {"g",
+          [](const Section& s, std::string_view key, Scene& sc) {
+            const toml::node* n = s.get(key);
+            if (!n) return;
+            const std::string phrase = "an array of 3 numbers [gx, gy, gz]";
+            const auto* a = n->as_array();
+            if (!a || a->size() != 3) s.fail(key, phrase);
+            for (std::size_t i = 0; i < 3; ++i) {
+              const toml::node& e = *a->get(i);
+              double g = 0;
+              if (const auto* f = e.as_floating_point())
+                g = f->get();
+              else if (const auto* k = e.as_integer())
+                g = static_cast<double>(k->get());
+              else
+                s.fail(key, phrase);
+              if (!std::isfinite(g)) s.fail(key, phrase);
+              sc.gravity[static_cast<Eigen::Index>(i)] = g;
+            }
+          },
+          [](const Scene& sc, std::string_view key, toml::table& t) {
+            t.insert_or_assign(key, toml::array{sc.gravity.x(), sc.gravity.y(), sc.gravity.z()});
+          }};
+}
+
+KeyDef views_key() {
+  return {"views",
+          [](const Section& s, std::string_view key, Scene& sc) {
+            const toml::node* n = s.get(key);
+            if (!n) return;
+            const std::string phrase = "an array of strings, each " + one_of(kViewNames);
+            const auto* a = n->as_array();
+            if (!a) s.fail(key, phrase);
+            if (a->empty())
+              s.fail(key, phrase + ", at least one (output.snapshots = false turns images off)");
+            std::vector<View> views;
+            for (const auto& e : *a) {
+              const auto* str = e.as_string();
+              const std::optional<View> v = str ? parse_view(str->get()) : std::nullopt;
+              if (!v) s.fail(key, phrase);
+              views.push_back(*v);
+            }
+            sc.output.views = std::move(views);
+          },
+          [](const Scene& sc, std::string_view key, toml::table& t) {
+            toml::array views;
+            for (const View v : sc.output.views) views.push_back(std::string(to_string(v)));
+            t.insert_or_assign(key, std::move(views));
+          }};
+}
+
+// Paths in the scene file are relative to its folder; a --set path to the working directory.
+KeyDef initial_state_key() {
+  return {"initial_state",
+          [](const Section& s, std::string_view key, Scene& sc) {
+            const auto path = s.string(key, "a path to an existing file",
+                                       [](const std::string& v) { return !v.empty(); });
+            if (!path) return;
+            std::filesystem::path fp(*path);
+            if (!s.context().overridden(s.full(key))) fp = s.context().base_dir / fp;
+            std::error_code ec;
+            std::filesystem::path abs = std::filesystem::absolute(fp, ec);
+            if (ec) abs = fp;
+            abs = abs.lexically_normal();
+            if (!std::filesystem::is_regular_file(abs, ec))
+              s.fail(key, "a path to an existing file (not found: " + abs.string() + ")");
+            sc.particles.initial_state = abs;
+          },
+          writer([](auto& sc) -> auto& { return sc.particles.initial_state; })};
+}
+
+// ---- cross-key checks -----------------------------------------------------------------------
+
+void check_run(const Section& s, Scene& sc) {
+  // The run takes t_end / dt steps (rounded, sim/run.hpp step_count): at least one, and a count
+  // an int64 and a double hold exactly (at most kMaxSteps).
+  if (sc.run.t_end < sc.run.dt)
+    s.fail("t_end",
+           "a number >= run.dt (" + short_number(sc.run.dt) + " s): a run takes at least one step");
+  if (!step_count(sc.run.t_end, sc.run.dt))
+    s.fail("t_end", "a number of at most " + step_phrase(double(kMaxSteps)) +
+                        " steps of run.dt = " + short_number(sc.run.dt) +
+                        " s (t_end / dt = " + step_phrase(sc.run.t_end / sc.run.dt) + " steps)");
+}
+
+void check_box(const Section& s, Scene& sc) {
+  if (sc.box.lz && sc.box.initial_porosity && s.context().overridden("box.lz") &&
+      !s.context().overridden("box.initial_porosity"))
+    s.fail("lz", "not allowed together with box.initial_porosity: give exactly one of them");
+  if (sc.box.lz && sc.box.initial_porosity)
+    s.fail("initial_porosity", "not allowed together with box.lz: give exactly one of them");
+  if (!sc.box.lz && !sc.box.initial_porosity)
+    s.missing("lz", "missing required key (give box.lz or box.initial_porosity)");
+}
+
+// count, radius and the width of the chosen distribution are required unless the bed is read
+// from initial_state.
+void check_particles(const Section& s, Scene& sc) {
+  const auto& p = sc.particles;
+  const bool from_state = p.initial_state.has_value();
+  if (!from_state && !s.present("count")) s.missing("count");
+  if (!from_state && !s.present("radius")) s.missing("radius");
+  if (p.distribution == Distribution::Uniform && !s.present("width") && !from_state)
+    s.missing("width", "missing required key (distribution \"uniform\")");
+  if (s.present("width") && s.present("radius") && !(p.width < 2 * p.radius))
+    s.fail("width",
+           "a number >= 0 and < 2 x particles.radius (" + short_number(2 * p.radius) + ")");
+  if (p.distribution == Distribution::Gaussian && !s.present("sigma") && !from_state)
+    s.missing("sigma", "missing required key (distribution \"gaussian\")");
+  if (p.distribution == Distribution::Gaussian && s.present("sigma") && s.present("radius") &&
+      !(p.radius - p.truncate * p.sigma > 0))
+    s.fail("sigma",
+           "a number >= 0 with particles.radius - particles.truncate x sigma > 0 (radius " +
+               short_number(p.radius) + ", truncate " + short_number(p.truncate) + ")");
+}
+
+void check_contact(const Section& s, Scene& sc) {
+  const auto& c = sc.contact;
+  if (c.cohesion == Cohesion::Sjkr && !s.present("cohesion_energy_density"))
+    s.missing("cohesion_energy_density", "missing required key (cohesion \"sjkr\")");
+  if (c.van_der_waals && !s.present("hamaker"))
+    s.missing("hamaker", "missing required key (van_der_waals = true)");
+  if (!(c.vdw_cutoff > c.h_min)) {
+    if (s.present("vdw_cutoff"))
+      s.fail("vdw_cutoff", "a number > contact.h_min (" + short_number(c.h_min) + ")");
+    s.fail("h_min", "a number > 0 and < contact.vdw_cutoff (" + short_number(c.vdw_cutoff) + ")");
+  }
+}
+
+void check_output(const Section& s, Scene& sc) {
+  const auto& o = sc.output;
+  if (!(o.every > 0)) return;
+  // A frame every round(every / dt) steps (at least 1), counted in an int with the first and the
+  // final frame.
+  const auto frame_steps = step_count(o.every, sc.run.dt);
+  if (!frame_steps)
+    s.fail("every", "a number >= 0 of at most " + step_phrase(double(kMaxSteps)) +
+                        " steps of run.dt = " + short_number(sc.run.dt) +
+                        " s (every / dt = " + step_phrase(o.every / sc.run.dt) + " steps)");
+  const std::int64_t last_step = *step_count(sc.run.t_end, sc.run.dt);
+  const std::int64_t frames = (last_step - 1) / std::max<std::int64_t>(1, *frame_steps) + 2;
+  if (frames > INT_MAX)
+    s.fail("every", "a number >= 0 giving at most " + std::to_string(INT_MAX) +
+                        " frames to run.t_end = " + short_number(sc.run.t_end) + " s (here " +
+                        std::to_string(frames) + " frames)");
+}
+
+bool not_empty(const std::string& v) {
+  return !v.empty();
+}
+
+// The schema: every key of a scene file, each defined once, in the order the resolved scene
+// (OUT/scene.toml) is written. Defaults are the Scene structs' (sim/scene.hpp).
+const std::vector<SectionDef>& schema() {
+  using N = Need;
+  const Check fraction_open{"a number in (0, 1)", [](double x) { return x > 0 && x < 1; }};
+  const Check fraction_upper{"a number in (0, 1]", [](double x) { return x > 0 && x <= 1; }};
+  static const std::vector<SectionDef> s = {
+      {"run",
+       {string_key(
+            "name", [](auto& sc) -> auto& { return sc.run.name; },
+            "a non-empty string of letters, digits, '.', '_', '-' (it names the output "
+            "folder)",
+            valid_run_name, N::Required),
+        number_key(
+            "dt", [](auto& sc) -> auto& { return sc.run.dt; }, kPositive, N::Required),
+        number_key(
+            "t_end", [](auto& sc) -> auto& { return sc.run.t_end; }, kPositive, N::Required),
+        number_key(
+            "settle_speed", [](auto& sc) -> auto& { return sc.run.settle_speed; }, kNonNegative),
+        integer_key(
+            "settle_check_every", [](auto& sc) -> auto& { return sc.run.settle_check_every; }, 1),
+        integer_key(
+            "seed", [](auto& sc) -> auto& { return sc.run.seed; }, 0),
+        integer_key(
+            "threads", [](auto& sc) -> auto& { return sc.run.threads; }, 1, INT_MAX),
+        number_key(
+            "skin", [](auto& sc) -> auto& { return sc.run.skin; }, kPositive),
+        number_key(
+            "max_overlap", [](auto& sc) -> auto& { return sc.run.max_overlap; }, fraction_upper)},
+       check_run},
+      {"box",
+       {number_key(
+            "lx", [](auto& sc) -> auto& { return sc.box.lx; }, kPositive, N::Required),
+        number_key(
+            "ly", [](auto& sc) -> auto& { return sc.box.ly; }, kPositive, N::Required),
+        number_key(
+            "lz", [](auto& sc) -> auto& { return sc.box.lz; }, kPositive),
+        number_key(
+            "initial_porosity", [](auto& sc) -> auto& { return sc.box.initial_porosity; },
+            fraction_open)},
+       check_box},
+      {"particles",
+       {only_when(integer_key(
+                      "count", [](auto& sc) -> auto& { return sc.particles.count; }, 1, INT_MAX),
+                  [](const Scene& sc) { return sc.particles.count > 0; }),
+        enum_key(
+            "distribution", [](auto& sc) -> auto& { return sc.particles.distribution; },
+            kDistributionNames),
+        only_when(number_key(
+                      "radius", [](auto& sc) -> auto& { return sc.particles.radius; }, kPositive),
+                  [](const Scene& sc) { return sc.particles.radius > 0; }),
+        only_when(number_key(
+                      "width", [](auto& sc) -> auto& { return sc.particles.width; }, kNonNegative),
+                  [](const Scene& sc) {
+                    return sc.particles.distribution == Distribution::Uniform ||
+                           sc.particles.width != 0;
+                  }),
+        only_when(number_key(
+                      "sigma", [](auto& sc) -> auto& { return sc.particles.sigma; }, kNonNegative),
+                  [](const Scene& sc) {
+                    return sc.particles.distribution == Distribution::Gaussian ||
+                           sc.particles.sigma != 0;
+                  }),
+        only_when(
+            number_key(
+                "truncate", [](auto& sc) -> auto& { return sc.particles.truncate; }, kPositive),
+            [](const Scene& sc) {
+              return sc.particles.distribution == Distribution::Gaussian ||
+                     sc.particles.truncate != ParticlesConfig{}.truncate;
+            }),
+        initial_state_key()},
+       check_particles},
+      {"material",
+       {number_key(
+            "density", [](auto& sc) -> auto& { return sc.material.density; }, kPositive,
+            N::Required),
+        number_key(
+            "youngs_modulus", [](auto& sc) -> auto& { return sc.material.youngs_modulus; },
+            kPositive, N::Required),
+        number_key(
+            "poisson_ratio", [](auto& sc) -> auto& { return sc.material.poisson_ratio; },
+            {"a number in [0, 0.5)", [](double x) { return x >= 0 && x < 0.5; }}, N::Required),
+        number_key(
+            "restitution", [](auto& sc) -> auto& { return sc.material.restitution; },
+            fraction_upper, N::Required),
+        number_key(
+            "friction", [](auto& sc) -> auto& { return sc.material.friction; }, kNonNegative,
+            N::Required),
+        number_key(
+            "rolling_friction", [](auto& sc) -> auto& { return sc.material.rolling_friction; },
+            kNonNegative)},
+       {}},
+      {"contact",
+       {enum_key(
+            "model", [](auto& sc) -> auto& { return sc.contact.model; }, kNormalModelNames,
+            N::Required),
+        number_key(
+            "characteristic_velocity",
+            [](auto& sc) -> auto& { return sc.contact.characteristic_velocity; }, kPositive),
+        enum_key(
+            "cohesion", [](auto& sc) -> auto& { return sc.contact.cohesion; }, kCohesionNames),
+        only_when(
+            number_key(
+                "cohesion_energy_density",
+                [](auto& sc) -> auto& { return sc.contact.cohesion_energy_density; }, kNonNegative),
+            [](const Scene& sc) {
+              return sc.contact.cohesion == Cohesion::Sjkr ||
+                     sc.contact.cohesion_energy_density != 0;
+            }),
+        bool_key(
+            "van_der_waals", [](auto& sc) -> auto& { return sc.contact.van_der_waals; }),
+        only_when(
+            number_key(
+                "hamaker", [](auto& sc) -> auto& { return sc.contact.hamaker; }, kPositive),
+            [](const Scene& sc) { return sc.contact.van_der_waals || sc.contact.hamaker != 0; }),
+        number_key(
+            "h_min", [](auto& sc) -> auto& { return sc.contact.h_min; }, kPositive),
+        number_key(
+            "vdw_cutoff", [](auto& sc) -> auto& { return sc.contact.vdw_cutoff; }, kPositive),
+        enum_key(
+            "rolling", [](auto& sc) -> auto& { return sc.contact.rolling; }, kRollingNames)},
+       check_contact},
+      {"walls",
+       {bool_key(
+            "cohesion", [](auto& sc) -> auto& { return sc.walls.cohesion; }),
+        bool_key(
+            "van_der_waals", [](auto& sc) -> auto& { return sc.walls.van_der_waals; })},
+       {}},
+      {"gravity", {gravity_key()}, {}},
+      {"output",
+       {string_key(
+            "dir", [](auto& sc) -> auto& { return sc.output.dir; },
+            "a non-empty string (a folder path)", not_empty),
+        number_key(
+            "every", [](auto& sc) -> auto& { return sc.output.every; }, kNonNegative),
+        bool_key(
+            "frames", [](auto& sc) -> auto& { return sc.output.frames; }),
+        bool_key(
+            "contacts", [](auto& sc) -> auto& { return sc.output.contacts; }),
+        bool_key(
+            "snapshots", [](auto& sc) -> auto& { return sc.output.snapshots; }),
+        bool_key(
+            "plots", [](auto& sc) -> auto& { return sc.output.plots; }),
+        string_key(
+            "color_by", [](auto& sc) -> auto& { return sc.output.color_by; },
+            "one of the particle frame arrays: " + particle_frame_array_names(),
+            [](const std::string& v) { return find_particle_frame_array(v) != nullptr; }),
+        integer_key(
+            "render_every", [](auto& sc) -> auto& { return sc.output.render_every; }, 0, INT_MAX),
+        views_key(),
+        integer_key(
+            "image_width", [](auto& sc) -> auto& { return sc.output.image_width; }, 16, 8192),
+        integer_key(
+            "image_height", [](auto& sc) -> auto& { return sc.output.image_height; }, 16, 8192),
+        number_key(
+            "checkpoint_every", [](auto& sc) -> auto& { return sc.output.checkpoint_every; },
+            kNonNegative),
+        enum_key(
+            "vtk_encoding", [](auto& sc) -> auto& { return sc.output.vtk_encoding; },
+            kVtkEncodingNames)},
+       check_output},
+  };
+  return s;
 }
 
 // ---- resolved scene -------------------------------------------------------------------------
 
-toml::table resolved_table(const Scene& sc) {
-  toml::table t;
-  toml::table run{{"name", sc.run.name},
-                  {"dt", sc.run.dt},
-                  {"t_end", sc.run.t_end},
-                  {"settle_speed", sc.run.settle_speed},
-                  {"settle_check_every", sc.run.settle_check_every},
-                  {"seed", static_cast<std::int64_t>(sc.run.seed)},
-                  {"threads", sc.run.threads},
-                  {"max_overlap", sc.run.max_overlap}};
-  if (sc.run.skin) run.insert_or_assign("skin", *sc.run.skin);
-  t.insert_or_assign("run", std::move(run));
-
-  toml::table box{{"lx", sc.box.lx}, {"ly", sc.box.ly}};
-  if (sc.box.lz) box.insert_or_assign("lz", *sc.box.lz);
-  if (sc.box.initial_porosity) box.insert_or_assign("initial_porosity", *sc.box.initial_porosity);
-  t.insert_or_assign("box", std::move(box));
-
-  const auto& p = sc.particles;
-  toml::table particles{{"distribution", to_string(p.distribution)}};
-  if (p.count > 0) particles.insert_or_assign("count", p.count);
-  if (p.radius > 0) particles.insert_or_assign("radius", p.radius);
-  if (p.distribution == Distribution::Uniform || p.width != 0)
-    particles.insert_or_assign("width", p.width);
-  if (p.distribution == Distribution::Gaussian || p.sigma != 0)
-    particles.insert_or_assign("sigma", p.sigma);
-  if (p.distribution == Distribution::Gaussian || p.truncate != 3)
-    particles.insert_or_assign("truncate", p.truncate);
-  if (p.initial_state) particles.insert_or_assign("initial_state", p.initial_state->string());
-  t.insert_or_assign("particles", std::move(particles));
-
-  const auto& m = sc.material;
-  t.insert_or_assign("material", toml::table{{"density", m.density},
-                                             {"youngs_modulus", m.youngs_modulus},
-                                             {"poisson_ratio", m.poisson_ratio},
-                                             {"restitution", m.restitution},
-                                             {"friction", m.friction},
-                                             {"rolling_friction", m.rolling_friction}});
-
-  const auto& c = sc.contact;
-  toml::table contact{{"model", to_string(c.model)},
-                      {"characteristic_velocity", c.characteristic_velocity},
-                      {"cohesion", to_string(c.cohesion)},
-                      {"van_der_waals", c.van_der_waals},
-                      {"h_min", c.h_min},
-                      {"vdw_cutoff", c.vdw_cutoff},
-                      {"rolling", to_string(c.rolling)}};
-  if (c.cohesion == Cohesion::Sjkr || c.cohesion_energy_density != 0)
-    contact.insert_or_assign("cohesion_energy_density", c.cohesion_energy_density);
-  if (c.van_der_waals || c.hamaker != 0) contact.insert_or_assign("hamaker", c.hamaker);
-  t.insert_or_assign("contact", std::move(contact));
-
-  t.insert_or_assign("walls", toml::table{{"cohesion", sc.walls.cohesion},
-                                          {"van_der_waals", sc.walls.van_der_waals}});
-  t.insert_or_assign(
-      "gravity", toml::table{{"g", toml::array{sc.gravity.x(), sc.gravity.y(), sc.gravity.z()}}});
-
-  const auto& o = sc.output;
-  toml::array views;
-  for (const auto& v : o.views) views.push_back(v);
-  toml::table output{{"every", o.every},
-                     {"frames", o.frames},
-                     {"contacts", o.contacts},
-                     {"snapshots", o.snapshots},
-                     {"plots", o.plots},
-                     {"color_by", o.color_by},
-                     {"render_every", o.render_every},
-                     {"views", std::move(views)},
-                     {"image_width", o.image_width},
-                     {"image_height", o.image_height},
-                     {"checkpoint_every", o.checkpoint_every},
-                     {"vtk_encoding", to_string(o.vtk_encoding)}};
-  if (o.dir) output.insert_or_assign("dir", *o.dir);
-  t.insert_or_assign("output", std::move(output));
-  return t;
-}
-
 // Written in schema order (toml++ tables iterate alphabetically) with shortest round-trip floats
 // (this toml++ build prints 0.006 as 0.0060000000000000001).
-std::string stream_resolved(const toml::table& t, const Scene& sc,
-                            const std::vector<std::string>& overrides) {
+std::string resolved_scene(const Scene& sc, const std::vector<std::string>& overrides) {
   std::string out =
       "# cohpack resolved scene: every default filled in\n# from: " + sc.file.string();
   for (const auto& o : overrides) {
@@ -575,12 +859,14 @@ std::string stream_resolved(const toml::table& t, const Scene& sc,
     out += "\n# --set " + line;
   }
   out += "\n";
-  for (const auto& s : schema()) {
-    const toml::table* sec = t.get_as<toml::table>(s.name);
-    if (!sec) continue;
+  for (const SectionDef& s : schema()) {
+    toml::table t;
+    for (const KeyDef& k : s.keys) k.write(sc, k.name, t);
+    if (t.empty()) continue;
     out += "\n[" + std::string(s.name) + "]\n";
-    for (const auto& k : s.keys)
-      if (const toml::node* n = sec->get(k)) out += std::string(k) + " = " + format_node(*n) + "\n";
+    for (const KeyDef& k : s.keys)
+      if (const toml::node* n = t.get(k.name))
+        out += std::string(k.name) + " = " + format_node(*n) + "\n";
   }
   return out;
 }
@@ -628,199 +914,12 @@ Scene parse_scene(const std::string& text, const std::filesystem::path& file,
 
   Scene sc;
   sc.file = file;
-
-  {  // [run]
-    const Section s(ctx, root, "run");
-    sc.run.name = s.required("name", s.string("name",
-                                              "a non-empty string of letters, digits, '.', '_', "
-                                              "'-' (it names the output folder)",
-                                              valid_run_name));
-    sc.run.dt = s.required("dt", s.number("dt", kPositive));
-    sc.run.t_end = s.required("t_end", s.number("t_end", kPositive));
-    // The run takes t_end / dt steps (rounded, sim/run.hpp step_count): at least one, and a count
-    // an int64 and a double hold exactly (at most kMaxSteps).
-    if (sc.run.t_end < sc.run.dt)
-      s.fail("t_end", "a number >= run.dt (" + short_number(sc.run.dt) +
-                          " s): a run takes at least one step");
-    if (!step_count(sc.run.t_end, sc.run.dt))
-      s.fail("t_end", "a number of at most " + step_phrase(double(kMaxSteps)) +
-                          " steps of run.dt = " + short_number(sc.run.dt) +
-                          " s (t_end / dt = " + step_phrase(sc.run.t_end / sc.run.dt) + " steps)");
-    sc.run.settle_speed = s.number("settle_speed", kNonNegative).value_or(0.0);
-    sc.run.settle_check_every = s.integer("settle_check_every", 1).value_or(1000);
-    sc.run.seed = static_cast<std::uint64_t>(s.integer("seed", 0).value_or(1));
-    sc.run.threads = static_cast<int>(s.integer("threads", 1, INT_MAX).value_or(1));
-    sc.run.skin = s.number("skin", kPositive);
-    sc.run.max_overlap =
-        s.number("max_overlap", {"a number in (0, 1]", [](double x) { return x > 0 && x <= 1; }})
-            .value_or(0.05);
+  for (const SectionDef& def : schema()) {
+    const Section s(ctx, root, def);
+    for (const KeyDef& k : def.keys) k.read(s, k.name, sc);
+    if (def.check) def.check(s, sc);
   }
-
-  const Section particles(ctx, root, "particles");
-  const bool from_state = particles.present("initial_state");
-
-  {  // [box]
-    const Section s(ctx, root, "box");
-    sc.box.lx = s.required("lx", s.number("lx", kPositive));
-    sc.box.ly = s.required("ly", s.number("ly", kPositive));
-    sc.box.lz = s.number("lz", kPositive);
-    sc.box.initial_porosity = s.number(
-        "initial_porosity", {"a number in (0, 1)", [](double x) { return x > 0 && x < 1; }});
-    if (sc.box.lz && sc.box.initial_porosity && ctx.overridden("box.lz") &&
-        !ctx.overridden("box.initial_porosity"))
-      s.fail("lz", "not allowed together with box.initial_porosity: give exactly one of them");
-    if (sc.box.lz && sc.box.initial_porosity)
-      s.fail("initial_porosity", "not allowed together with box.lz: give exactly one of them");
-    if (!sc.box.lz && !sc.box.initial_porosity)
-      s.missing("lz", "missing required key (give box.lz or box.initial_porosity)");
-  }
-
-  {  // [particles]
-    const Section& s = particles;
-    auto& p = sc.particles;
-    const auto count = s.integer("count", 1, INT_MAX);
-    if (!count && !from_state) s.missing("count");
-    p.count = static_cast<int>(count.value_or(0));
-    p.distribution =
-        s.enumeration<Distribution>("distribution", {{"mono", Distribution::Mono},
-                                                     {"uniform", Distribution::Uniform},
-                                                     {"gaussian", Distribution::Gaussian}})
-            .value_or(Distribution::Mono);
-    const auto radius = s.number("radius", kPositive);
-    if (!radius && !from_state) s.missing("radius");
-    p.radius = radius.value_or(0.0);
-
-    const auto width = s.number("width", kNonNegative);
-    if (p.distribution == Distribution::Uniform && !width && !from_state)
-      s.missing("width", "missing required key (distribution \"uniform\")");
-    p.width = width.value_or(0.0);
-    if (width && radius && !(p.width < 2 * p.radius))
-      s.fail("width",
-             "a number >= 0 and < 2 x particles.radius (" + short_number(2 * p.radius) + ")");
-
-    const auto sigma = s.number("sigma", kNonNegative);
-    if (p.distribution == Distribution::Gaussian && !sigma && !from_state)
-      s.missing("sigma", "missing required key (distribution \"gaussian\")");
-    p.sigma = sigma.value_or(0.0);
-    p.truncate = s.number("truncate", kPositive).value_or(3.0);
-    if (p.distribution == Distribution::Gaussian && sigma && radius &&
-        !(p.radius - p.truncate * p.sigma > 0))
-      s.fail("sigma",
-             "a number >= 0 with particles.radius - particles.truncate x sigma > 0 (radius " +
-                 short_number(p.radius) + ", truncate " + short_number(p.truncate) + ")");
-
-    if (const auto path = s.string("initial_state", "a path to an existing file",
-                                   [](const std::string& v) { return !v.empty(); })) {
-      // Paths in the scene file are relative to its folder; a --set path to the working directory.
-      std::filesystem::path fp(*path);
-      if (!ctx.overridden(s.full("initial_state"))) fp = ctx.base_dir / fp;
-      std::error_code ec;
-      std::filesystem::path abs = std::filesystem::absolute(fp, ec);
-      if (ec) abs = fp;
-      abs = abs.lexically_normal();
-      if (!std::filesystem::is_regular_file(abs, ec))
-        s.fail("initial_state", "a path to an existing file (not found: " + abs.string() + ")");
-      p.initial_state = abs;
-    }
-  }
-
-  {  // [material]
-    const Section s(ctx, root, "material");
-    auto& m = sc.material;
-    m.density = s.required("density", s.number("density", kPositive));
-    m.youngs_modulus = s.required("youngs_modulus", s.number("youngs_modulus", kPositive));
-    m.poisson_ratio = s.required(
-        "poisson_ratio", s.number("poisson_ratio", {"a number in [0, 0.5)",
-                                                    [](double x) { return x >= 0 && x < 0.5; }}));
-    m.restitution = s.required(
-        "restitution",
-        s.number("restitution", {"a number in (0, 1]", [](double x) { return x > 0 && x <= 1; }}));
-    m.friction = s.required("friction", s.number("friction", kNonNegative));
-    m.rolling_friction = s.number("rolling_friction", kNonNegative).value_or(0.0);
-  }
-
-  {  // [contact]
-    const Section s(ctx, root, "contact");
-    auto& c = sc.contact;
-    c.model = s.required(
-        "model", s.enumeration<NormalModel>(
-                     "model", {{"hertz", NormalModel::Hertz}, {"hooke", NormalModel::Hooke}}));
-    c.characteristic_velocity = s.number("characteristic_velocity", kPositive).value_or(1.0);
-    c.cohesion =
-        s.enumeration<Cohesion>("cohesion", {{"none", Cohesion::None}, {"sjkr", Cohesion::Sjkr}})
-            .value_or(Cohesion::None);
-    const auto k = s.number("cohesion_energy_density", kNonNegative);
-    if (c.cohesion == Cohesion::Sjkr && !k)
-      s.missing("cohesion_energy_density", "missing required key (cohesion \"sjkr\")");
-    c.cohesion_energy_density = k.value_or(0.0);
-    c.van_der_waals = s.boolean("van_der_waals").value_or(false);
-    const auto hamaker = s.number("hamaker", kPositive);
-    if (c.van_der_waals && !hamaker)
-      s.missing("hamaker", "missing required key (van_der_waals = true)");
-    c.hamaker = hamaker.value_or(0.0);
-    const auto h_min = s.number("h_min", kPositive);
-    c.h_min = h_min.value_or(1e-10);
-    const auto cutoff = s.number("vdw_cutoff", kPositive);
-    c.vdw_cutoff = cutoff.value_or(1e-6);
-    if (!(c.vdw_cutoff > c.h_min)) {
-      if (cutoff) s.fail("vdw_cutoff", "a number > contact.h_min (" + short_number(c.h_min) + ")");
-      s.fail("h_min", "a number > 0 and < contact.vdw_cutoff (" + short_number(c.vdw_cutoff) + ")");
-    }
-    c.rolling = s.enumeration<Rolling>("rolling", {{"none", Rolling::None}, {"cdt", Rolling::Cdt}})
-                    .value_or(Rolling::None);
-  }
-
-  {  // [walls]
-    const Section s(ctx, root, "walls");
-    sc.walls.cohesion = s.boolean("cohesion").value_or(true);
-    sc.walls.van_der_waals = s.boolean("van_der_waals").value_or(false);
-  }
-
-  {  // [gravity]
-    const Section s(ctx, root, "gravity");
-    sc.gravity = read_gravity(s);
-  }
-
-  {  // [output]
-    const Section s(ctx, root, "output");
-    auto& o = sc.output;
-    o.dir = s.string("dir", "a non-empty string (a folder path)",
-                     [](const std::string& v) { return !v.empty(); });
-    o.every = s.number("every", kNonNegative).value_or(0.0);
-    if (o.every > 0) {
-      // A frame every round(every / dt) steps (at least 1), counted in an int with the first and
-      // the final frame.
-      const auto frame_steps = step_count(o.every, sc.run.dt);
-      if (!frame_steps)
-        s.fail("every", "a number >= 0 of at most " + step_phrase(double(kMaxSteps)) +
-                            " steps of run.dt = " + short_number(sc.run.dt) +
-                            " s (every / dt = " + step_phrase(o.every / sc.run.dt) + " steps)");
-      const std::int64_t last_step = *step_count(sc.run.t_end, sc.run.dt);
-      const std::int64_t frames = (last_step - 1) / std::max<std::int64_t>(1, *frame_steps) + 2;
-      if (frames > INT_MAX)
-        s.fail("every", "a number >= 0 giving at most " + std::to_string(INT_MAX) +
-                            " frames to run.t_end = " + short_number(sc.run.t_end) + " s (here " +
-                            std::to_string(frames) + " frames)");
-    }
-    o.frames = s.boolean("frames").value_or(true);
-    o.contacts = s.boolean("contacts").value_or(true);
-    o.snapshots = s.boolean("snapshots").value_or(true);
-    o.plots = s.boolean("plots").value_or(true);
-    o.color_by = s.string("color_by", "a non-empty string", [](const std::string& v) {
-                    return !v.empty();
-                  }).value_or("pressure");
-    o.render_every = static_cast<int>(s.integer("render_every", 0, INT_MAX).value_or(0));
-    o.views = read_views(s);
-    o.image_width = static_cast<int>(s.integer("image_width", 16, 8192).value_or(1200));
-    o.image_height = static_cast<int>(s.integer("image_height", 16, 8192).value_or(900));
-    o.checkpoint_every = s.number("checkpoint_every", kNonNegative).value_or(600.0);
-    o.vtk_encoding =
-        s.enumeration<VtkEncoding>("vtk_encoding", {{"inline", VtkEncoding::Inline},
-                                                    {"raw-appended", VtkEncoding::RawAppended}})
-            .value_or(VtkEncoding::Inline);
-  }
-
-  sc.resolved_toml = stream_resolved(resolved_table(sc), sc, overrides);
+  sc.resolved_toml = resolved_scene(sc, overrides);
   return sc;
 }
 

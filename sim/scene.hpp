@@ -1,10 +1,12 @@
 #pragma once
 // Scene files: TOML parsed once into validated, typed structs (SI units throughout).
+#include <array>
 #include <cstdint>
 #include <filesystem>
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "sim/material.hpp"
@@ -21,12 +23,39 @@ enum class Rolling { None, Cdt };
 // the XML: smaller and faster, but not XML, so expat-based readers such as Debian 12's ParaView
 // 5.11 reject it).
 enum class VtkEncoding { Inline, RawAppended };
+// A camera of the run's snapshots: Iso (oblique, from +x -y +z), Front (along +y), Top (down -z).
+enum class View { Iso, Front, Top };
+
+// The scene-file spelling of each enumerator: the one list the loader, the resolved scene and
+// to_string read.
+template <class E>
+struct EnumName {
+  std::string_view name;
+  E value;
+};
+inline constexpr std::array<EnumName<Distribution>, 3> kDistributionNames{
+    {{"mono", Distribution::Mono},
+     {"uniform", Distribution::Uniform},
+     {"gaussian", Distribution::Gaussian}}};
+inline constexpr std::array<EnumName<NormalModel>, 2> kNormalModelNames{
+    {{"hertz", NormalModel::Hertz}, {"hooke", NormalModel::Hooke}}};
+inline constexpr std::array<EnumName<Cohesion>, 2> kCohesionNames{
+    {{"none", Cohesion::None}, {"sjkr", Cohesion::Sjkr}}};
+inline constexpr std::array<EnumName<Rolling>, 2> kRollingNames{
+    {{"none", Rolling::None}, {"cdt", Rolling::Cdt}}};
+inline constexpr std::array<EnumName<VtkEncoding>, 2> kVtkEncodingNames{
+    {{"inline", VtkEncoding::Inline}, {"raw-appended", VtkEncoding::RawAppended}}};
+inline constexpr std::array<EnumName<View>, 3> kViewNames{
+    {{"iso", View::Iso}, {"front", View::Front}, {"top", View::Top}}};
 
 const char* to_string(Distribution d);
 const char* to_string(NormalModel m);
 const char* to_string(Cohesion c);
 const char* to_string(Rolling r);
 const char* to_string(VtkEncoding e);
+const char* to_string(View v);
+// The view of that name ("iso", "front", "top"), or nullopt.
+std::optional<View> parse_view(std::string_view name);
 
 // A user error in an input: which file (or "--set"), line (0 if unknown), key and value, and what
 // was expected. Caught once in app/ and turned into a message and exit code 2.
@@ -45,7 +74,7 @@ struct RunConfig {
   std::int64_t settle_check_every = 1000;  // steps between settle tests
   std::uint64_t seed = 1;                  // insertion RNG seed
   int threads = 1;                         // OpenMP threads for the solver
-  std::optional<double> skin;              // Verlet skin [m]; default 0.5 x mean radius
+  std::optional<double> skin;              // Verlet skin [m]; default: sim/system.hpp default_skin
   double max_overlap = 0.05;  // blow-up guard: stop when an overlap exceeds max_overlap x R
 };
 
@@ -85,14 +114,13 @@ struct WallsConfig {
 struct OutputConfig {
   std::optional<std::string> dir;  // relative to the working directory; default out/<run.name>
   double every = 0;                // simulated seconds between frames; 0 = initial+final only
-  // Keys added by the viz issue (frames, snapshots, plots) live here too.
   bool frames = true;
   bool contacts = true;
   bool snapshots = true;
   bool plots = true;
-  std::string color_by = "pressure";  // a particle frame array (viz/vtk_output.cpp)
-  int render_every = 0;               // render every k-th frame (0: initial and final only)
-  std::vector<std::string> views = {"iso"};
+  std::string color_by = "pressure";      // a particle frame array (sim/frame_arrays.hpp)
+  int render_every = 0;                   // render every k-th frame (0: initial and final only)
+  std::vector<View> views = {View::Iso};  // one image per view, at least one
   int image_width = 1200, image_height = 900;
   double checkpoint_every = 600;  // wall-clock seconds between checkpoints; 0: only when stopped
   VtkEncoding vtk_encoding = VtkEncoding::Inline;

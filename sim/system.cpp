@@ -62,13 +62,11 @@ System::System(SolverParams params, State state)
   base_.v_ch = params_.v_ch;
   base_.k_coh = params_.k_coh;
   base_.vdw = params_.vdw_params;
-  if (params_.skin <= 0) params_.skin = 0.5 * state_.mean_radius();
-  // Small: a near list holds little more than the touching pairs, and it is rebuilt (a pass
-  // over the list) only after a particle moves 0.45 x near_skin, ~700 steps at 0.1 m/s here.
-  if (params_.near_skin <= 0) params_.near_skin = 0.02 * state_.mean_radius();
-  params_.near_skin = std::min(params_.near_skin, params_.skin);
+  skin_ = params_.skin.value_or(default_skin(state_.mean_radius()));
+  near_skin_ = params_.near_skin ? std::min(*params_.near_skin, skin_)
+                                 : default_near_skin(state_.mean_radius(), skin_);
   threads_ = std::max(1, params_.threads);
-  nlist_.configure(params_.vdw ? params_.vdw_params.cutoff : 0.0, params_.skin);
+  nlist_.configure(params_.vdw ? params_.vdw_params.cutoff : 0.0, skin_);
   wall_xi_.assign(6 * state_.size(), Vec3::Zero());
   wall_energy_.assign(6 * state_.size(), 0.0);
   rebuild_list();
@@ -304,7 +302,7 @@ void System::NearWalls::pad() {
 void System::build_near(int me) {
   const State& s = state_;
   ThreadTally& tally = tally_[std::size_t(me)];
-  const double far = params_.near_skin;
+  const double far = near_skin_;
   const double list_reach = nlist_.reach();
   tally.near.clear();
   tally.near_far.clear();
@@ -845,7 +843,7 @@ void System::find_near_walls() {
     for (int w = 0; w < 6; ++w) {
       const Wall& wall = walls_[w];
       const double h = wall.height(x[i]);
-      if (h < s.R[i] + reach + params_.skin) near_wall_.push_back({std::uint32_t(i), w});
+      if (h < s.R[i] + reach + skin_) near_wall_.push_back({std::uint32_t(i), w});
     }
 }
 
@@ -1118,7 +1116,7 @@ void System::step() {
         fill_ghosts(0, s.size());
       }
     }
-    const double near_limit = 0.45 * params_.near_skin;
+    const double near_limit = 0.45 * near_skin_;
     const bool rebuild_near = near_stale_ || near_travel_all > near_limit * near_limit;
     if (me == 0) rebuilt_near = rebuild_near && !record_;
     const auto t2 = clock::now();

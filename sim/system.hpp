@@ -1,8 +1,10 @@
 #pragma once
 // The solver: state, neighbour list, walls, the chosen contact models and one time step.
+#include <algorithm>
 #include <array>
 #include <atomic>
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include "sim/contact_model.hpp"
@@ -23,13 +25,25 @@ struct SolverParams {
   double k_coh = 0;   // SJKR cohesion energy density [J/m^3]
   bool vdw = false;   // van der Waals between particles
   VdwParams vdw_params;
-  bool rolling = false;    // CDT rolling friction
-  bool wall_sjkr = false;  // SJKR with the walls
-  bool wall_vdw = false;   // sphere-plane vdW with the walls
-  double skin = 0;         // Verlet skin [m]; 0 = 0.5 x mean radius
-  double near_skin = 0;    // skin of the per-step near lists [m]; 0 = 0.02 x mean radius
-  int threads = 1;         // OpenMP threads (results bit-identical for a given count)
+  bool rolling = false;        // CDT rolling friction
+  bool wall_sjkr = false;      // SJKR with the walls
+  bool wall_vdw = false;       // sphere-plane vdW with the walls
+  std::optional<double> skin;  // Verlet skin [m]; default default_skin
+  std::optional<double>
+      near_skin;    // skin of the per-step near lists [m]; default default_near_skin
+  int threads = 1;  // OpenMP threads (results bit-identical for a given count)
 };
+
+// The skin defaults, from the bed's mean radius R [m] (the one place they are set). Verlet: half
+// a radius. Near lists: small, so a near list holds little more than the touching pairs, and it
+// is rebuilt (a pass over the list) only after a particle moves 0.45 x near skin, ~700 steps at
+// 0.1 m/s here; never wider than the Verlet skin.
+inline double default_skin(double R) {
+  return 0.5 * R;
+}
+inline double default_near_skin(double R, double skin) {
+  return std::min(0.02 * R, skin);
+}
 
 // Energy account of the bed [J]. dissipated and cohesion_work are accumulated step by step from
 // the contact powers, so total() is conserved up to the integrator's error.
@@ -119,6 +133,9 @@ class System {
   const State& state() const { return state_; }
   State& mutable_state() { return state_; }
   const SolverParams& params() const { return params_; }
+  // The skins in use [m]: params().skin / near_skin, or their defaults for this bed.
+  double skin() const { return skin_; }
+  double near_skin() const { return near_skin_; }
   const NeighbourList& neighbours() const { return nlist_; }
   // Simulated time = steps x dt (no accumulated round-off) [s].
   double time() const { return double(steps_) * params_.dt; }
@@ -301,6 +318,7 @@ class System {
   double E_diss_ = 0, W_coh_ = 0;  // accumulated dissipation and cohesion work [J]
   std::int64_t steps_ = 0;
   int threads_ = 1;
+  double skin_ = 0, near_skin_ = 0;  // resolved from params_ in the constructor [m]
   StepTimers timers_;
   std::vector<ThreadTally> tally_;
   std::vector<std::size_t> pair_split_;  // thread k takes i in [split[k], split[k+1])

@@ -128,6 +128,9 @@ TEST_CASE("bad scenes: bad --set overrides of a good scene", "[scene][bad_scenes
       {"box.lz=1e-3", "--set: box.lz = 1e-3: not allowed together with box.initial_porosity"},
       {"gravity.g=[0,1]", "--set: gravity.g = [0,1]: an array of 3 numbers"},
       {"output.views=[\"side\"]", "--set: output.views = [\"side\"]: an array of strings"},
+      {"output.views=[]", "--set: output.views = []: an array of strings, each one of \"iso\""},
+      {"output.color_by=\"speeed\"",
+       "--set: output.color_by = \"speeed\": one of the particle frame arrays: id, radius,"},
       {"particles.initial_state=\"no/such/file\"",
        "--set: particles.initial_state = \"no/such/file\": a path to an existing file"},
   };
@@ -146,8 +149,11 @@ TEST_CASE("bad scenes: bad --set overrides of a good scene", "[scene][bad_scenes
 
 TEST_CASE("bad scenes: the CLI exits 2 and creates no output folder", "[cli][bad_scenes]") {
   const std::vector<std::string> names = {
-      "dt_zero",         "syntax_unclosed_string", "binary_garbage",   "empty",
-      "unknown_section", "initial_state_missing",  "crlf_negative_dt", "huge_number",
+      "dt_zero",          "syntax_unclosed_string",
+      "binary_garbage",   "empty",
+      "unknown_section",  "initial_state_missing",
+      "crlf_negative_dt", "huge_number",
+      "color_by_unknown", "views_empty",
   };
   for (const auto& n : names) {
     const fs::path scene = kBadScenes / (n + ".toml");
@@ -164,6 +170,18 @@ TEST_CASE("bad scenes: the CLI exits 2 and creates no output folder", "[cli][bad
     CHECK(r.output.find(expected_message(scene)) != std::string::npos);
     CHECK(!fs::exists(out));
     fs::remove_all(out);
+  }
+}
+
+TEST_CASE("bad scenes: `check` refuses what `run` would (output keys included)",
+          "[cli][bad_scenes]") {
+  for (const std::string n : {"color_by_unknown", "views_empty", "image_width_zero"}) {
+    const fs::path scene = kBadScenes / (n + ".toml");
+    INFO("cohpack check " << scene.string());
+    const Result r = run_cohpack("check " + shell_quote(scene.string()));
+    INFO("output: " << r.output);
+    CHECK(r.code == 2);
+    CHECK(r.output.find(expected_message(scene)) != std::string::npos);
   }
 }
 

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "sim/frame_arrays.hpp"
 #include "sim/scene.hpp"
 
 #ifndef COHPACK_SOURCE_DIR
@@ -216,7 +217,8 @@ image_height = 480
   CHECK_FALSE(sc.output.plots);
   CHECK(sc.output.color_by == "speed");
   CHECK(sc.output.render_every == 10);
-  CHECK(sc.output.views == std::vector<std::string>{"iso", "front", "top"});
+  CHECK(sc.output.views ==
+        std::vector<cohpack::View>{cohpack::View::Iso, cohpack::View::Front, cohpack::View::Top});
   CHECK(sc.output.image_width == 640);
   CHECK(sc.output.image_height == 480);
 
@@ -265,7 +267,7 @@ TEST_CASE("scene: defaults are applied", "[scene]") {
   CHECK(sc.output.plots);
   CHECK(sc.output.color_by == "pressure");
   CHECK(sc.output.render_every == 0);
-  CHECK(sc.output.views == std::vector<std::string>{"iso"});
+  CHECK(sc.output.views == std::vector<cohpack::View>{cohpack::View::Iso});
   CHECK(sc.output.image_width == 1200);
   CHECK(sc.output.image_height == 900);
 
@@ -437,6 +439,30 @@ TEST_CASE("scene: bad enumerations", "[scene]") {
                     "s.toml:24: contact.rolling = \"epsd\": one of \"none\", \"cdt\"");
 }
 
+TEST_CASE("scene: output.color_by names a particle frame array, views a camera", "[scene]") {
+  // The loader knows the frame arrays (sim/frame_arrays.hpp), so `check` refuses what `run` would.
+  for (const cohpack::FrameArray& a : cohpack::particle_frame_arrays()) {
+    INFO(a.name);
+    CHECK(parse(kMinimal + "[output]\ncolor_by = \"" + std::string(a.name) + "\"\n")
+              .output.color_by == a.name);
+  }
+  const auto e = error_of(kMinimal + "[output]\ncolor_by = \"temperature\"\n");
+  CHECK(e.key == "output.color_by");
+  CHECK(e.line == 25);
+  CHECK(e.expected == "one of the particle frame arrays: " + cohpack::particle_frame_array_names());
+  CHECK_THAT(e.expected, Catch::Matchers::Contains("pressure"));
+
+  CHECK_THROWS_WITH(parse(kMinimal + "[output]\nviews = []\n"),
+                    Catch::Matchers::Contains("output.views = []: an array of strings, each one of "
+                                              "\"iso\", \"front\", \"top\", at least one"));
+  for (const auto& v : cohpack::kViewNames) {
+    INFO(v.name);
+    CHECK(cohpack::parse_view(v.name) == v.value);
+    CHECK(cohpack::to_string(v.value) == v.name);
+  }
+  CHECK_FALSE(cohpack::parse_view("side"));
+}
+
 TEST_CASE("scene: box height and initial_state", "[scene]") {
   CHECK_THROWS_WITH(
       parse(with("initial_porosity = 0.75", "lz = 0.01\ninitial_porosity = 0.75")),
@@ -523,7 +549,7 @@ TEST_CASE("scene: --set overrides", "[scene]") {
   CHECK(sc.gravity == cohpack::Vec3(0, 0, -1));
   CHECK(sc.run.seed == 7);
   CHECK_FALSE(sc.walls.cohesion);
-  CHECK(sc.output.views == std::vector<std::string>{"top"});
+  CHECK(sc.output.views == std::vector<cohpack::View>{cohpack::View::Top});
   CHECK_THAT(sc.resolved_toml, Catch::Matchers::Contains("model = \"hooke\"\n"));
   CHECK_THAT(sc.resolved_toml, Catch::Matchers::Contains("t_end = 0.05\n"));
   CHECK_THAT(sc.resolved_toml, Catch::Matchers::Contains("# --set run.t_end=0.05\n"));
@@ -578,6 +604,8 @@ TEST_CASE("scene: the to_string names", "[scene]") {
   CHECK(std::string(cohpack::to_string(cohpack::Cohesion::Sjkr)) == "sjkr");
   CHECK(std::string(cohpack::to_string(cohpack::Rolling::None)) == "none");
   CHECK(std::string(cohpack::to_string(cohpack::Rolling::Cdt)) == "cdt");
+  CHECK(std::string(cohpack::to_string(cohpack::VtkEncoding::RawAppended)) == "raw-appended");
+  CHECK(std::string(cohpack::to_string(cohpack::View::Front)) == "front");
 }
 
 TEST_CASE("scene: the 60 paper scenes parse", "[scene][paper]") {

@@ -184,6 +184,37 @@ TEST_CASE("neighbour list against brute force on random configurations", "[syste
   }
 }
 
+TEST_CASE("System: the skins are the scene's or their one default", "[system]") {
+  SolverParams p;
+  p.box = Box{1.2e-3, 1.2e-3, 1.2e-3};
+  p.material = iron();
+  const ParticlesConfig cfg = particles(50, Distribution::Gaussian, 60e-6, 0, 10e-6, 2.5);
+  const State bed = random_gas(cfg, p.box, 0.0, 3);
+  const double R = bed.mean_radius();
+  {
+    const System sys(p, bed);
+    CHECK(sys.skin() == default_skin(R));
+    CHECK(sys.skin() == 0.5 * R);
+    CHECK(sys.near_skin() == default_near_skin(R, sys.skin()));
+    CHECK(sys.near_skin() == 0.02 * R);
+    CHECK(sys.neighbours().skin() == sys.skin());
+  }
+  p.skin = 1e-6;  // narrower than the default near skin: the near skin follows it
+  {
+    const System sys(p, bed);
+    CHECK(sys.skin() == 1e-6);
+    CHECK(sys.near_skin() == 1e-6);
+    CHECK(sys.neighbours().skin() == 1e-6);
+  }
+  p.skin = 30e-6;
+  p.near_skin = 2e-6;
+  {
+    const System sys(p, bed);
+    CHECK(sys.skin() == 30e-6);
+    CHECK(sys.near_skin() == 2e-6);
+  }
+}
+
 TEST_CASE("neighbour list stays complete while System moves the particles", "[system]") {
   SolverParams p;
   p.dt = 1e-8;
@@ -557,7 +588,7 @@ TEST_CASE("near lists: any near skin gives the same run, bit for bit (1 and 2 th
       std::int64_t near_builds = 0;
       long touching = 0;
     };
-    const auto run = [&](double near_skin) {
+    const auto run = [&](std::optional<double> near_skin) {
       SolverParams q = p;
       q.near_skin = near_skin;
       System sys(q, init);
@@ -571,7 +602,7 @@ TEST_CASE("near lists: any near skin gives the same run, bit for bit (1 and 2 th
       r.near_builds = sys.near_stats().builds;
       return r;
     };
-    const Result tiny = run(1e-15), standard = run(0), wide = run(1e-3);
+    const Result tiny = run(1e-15), standard = run(std::nullopt), wide = run(1e-3);
     INFO("near builds: tiny skin " << tiny.near_builds << ", default " << standard.near_builds
                                    << ", Verlet skin " << wide.near_builds << "; touching "
                                    << standard.touching);

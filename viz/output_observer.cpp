@@ -30,18 +30,7 @@ class OutputObserver : public RunObserver {
         run_name_(scene.run.name),
         out_(std::move(out)),
         particles_pvd_(out_ / "particles.pvd"),
-        contacts_pvd_(out_ / "contacts.pvd") {
-    const auto& arrays = particle_arrays();
-    if (std::none_of(arrays.begin(), arrays.end(),
-                     [&](const ArrayInfo& a) { return cfg_.color_by == a.name; }))
-      throw SceneError(scene.file.string(), 0, "output.color_by", cfg_.color_by,
-                       "one of the particle arrays: " + particle_array_names());
-    for (const std::string& v : cfg_.views)
-      if (std::find(camera_presets().begin(), camera_presets().end(), v) == camera_presets().end())
-        throw SceneError(scene.file.string(), 0, "output.views", v,
-                         "each one of \"iso\", \"front\", \"top\"");
-    if (cfg_.views.empty()) cfg_.views = {"iso"};
-  }
+        contacts_pvd_(out_ / "contacts.pvd") {}
 
   // The frames before the checkpoint stay in the series; later ones (and the frame written when
   // the run stopped) are overwritten as the resumed run reaches them again.
@@ -110,8 +99,8 @@ class OutputObserver : public RunObserver {
         o.width = cfg_.image_width;
         o.height = cfg_.image_height;
         for (std::size_t k = 0; k < cfg_.views.size(); ++k) {
-          o.camera = cfg_.views[k];
-          const std::string name = stem + (k == 0 ? "" : "_" + cfg_.views[k]) + ".png";
+          o.camera = to_string(cfg_.views[k]);
+          const std::string name = stem + (k == 0 ? "" : "_" + o.camera) + ".png";
           render_particles(particles, snap.box, o, out_ / "renders" / name);
         }
       }

@@ -243,9 +243,9 @@ elif not IN_GUI:
   std::string safe_name;
   for (char c : run_name) safe_name += (c == '"' || c == '\n' || c == '\\') ? '_' : c;
   replace("@RUN@", safe_name);
-  replace("@COLOR_TITLE@",
-          color_by +
-              (array_unit(color_by).empty() ? std::string() : " [" + array_unit(color_by) + "]"));
+  replace("@COLOR_TITLE@", color_by + (frame_array_unit(color_by).empty()
+                                           ? std::string()
+                                           : " [" + frame_array_unit(color_by) + "]"));
   replace("@COLOR@", color_by);
   replace("@TUBE@", format_double(tube_radius));
   replace("@CONTACTS@", contacts ? "True" : "False");

@@ -37,7 +37,11 @@
 namespace cohpack::viz {
 
 const std::vector<std::string>& camera_presets() {
-  static const std::vector<std::string> presets = {"iso", "front", "top"};
+  static const std::vector<std::string> presets = [] {
+    std::vector<std::string> names;
+    for (const auto& v : kViewNames) names.emplace_back(v.name);
+    return names;
+  }();
   return presets;
 }
 
@@ -289,7 +293,7 @@ vtkSmartPointer<vtkImageData> render_particles_image(vtkPolyData* particles, con
   // Scalar bar with the array name and unit, in a strip on the right: the bar and its labels,
   // and the title written upwards beside it.
   const double font_scale = std::clamp(o.height / 900.0, 0.5, 3.0);
-  const std::string unit = array_unit(o.color_by);
+  const std::string unit = frame_array_unit(o.color_by);
   const ColourBarLabels labels =
       n == 0      ? ColourBarLabels{}
       : diverging ? colour_bar_labels(range[0], range[1], is_integer_array(array))

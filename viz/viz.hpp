@@ -20,8 +20,8 @@ namespace cohpack::viz {
 //                                                 ([output] snapshots, color_by, image size)
 //   plots/{rdf,force_distribution,coordination}.{png,csv} at the final frame  ([output] plots)
 // The .pvd files are rewritten atomically after every frame, so a run stopped at any moment
-// leaves valid series. Throws SceneError at construction when output.color_by is not a particle
-// array; on_frame throws OutputError when a file cannot be written.
+// leaves valid series (color_by and views are the loader's to validate: sim/scene.cpp); on_frame
+// throws OutputError when a file cannot be written.
 std::unique_ptr<RunObserver> make_output_observer(const Scene& scene,
                                                   const std::filesystem::path& out_dir);
 

@@ -26,37 +26,6 @@
 
 namespace cohpack::viz {
 
-const std::vector<ArrayInfo>& particle_arrays() {
-  static const std::vector<ArrayInfo> arrays = {
-      {"id", "", 1},
-      {"radius", "m", 1},
-      {"diameter", "m", 1},
-      {"velocity", "m/s", 3},
-      {"speed", "m/s", 1},
-      {"angular_velocity", "rad/s", 3},
-      {"force", "N", 3},
-      {"force_magnitude", "N", 1},
-      {"coordination", "", 1},
-      {"size_class", "", 1},
-      {"stress", "Pa", 9},
-      {"pressure", "Pa", 1},
-      {"contact_force_sum", "N", 1},
-  };
-  return arrays;
-}
-
-std::string array_unit(const std::string& name) {
-  for (const ArrayInfo& a : particle_arrays())
-    if (name == a.name) return a.unit;
-  return "";
-}
-
-std::string particle_array_names() {
-  std::string s;
-  for (const ArrayInfo& a : particle_arrays()) s += (s.empty() ? "" : ", ") + std::string(a.name);
-  return s;
-}
-
 std::vector<int> size_classes(const std::vector<double>& radii) {
   std::vector<int> cls(radii.size(), 0);
   if (radii.empty()) return cls;

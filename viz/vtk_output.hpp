@@ -9,6 +9,7 @@
 #include <vtkSmartPointer.h>
 
 #include "sim/analysis.hpp"
+#include "sim/frame_arrays.hpp"
 #include "sim/neighbour_list.hpp"
 #include "sim/scene.hpp"
 #include "sim/state.hpp"
@@ -18,29 +19,16 @@ class vtkPolyData;
 
 namespace cohpack::viz {
 
-// A point array of a particle frame and its unit ("" for a pure number).
-struct ArrayInfo {
-  const char* name;
-  const char* unit;
-  int components;
-};
-// The point arrays of particles_polydata, in file order.
-const std::vector<ArrayInfo>& particle_arrays();
-// The unit of a particle array, or "" when it has none (or is unknown).
-std::string array_unit(const std::string& name);
-// The names of particle_arrays() joined with ", " (for error messages).
-std::string particle_array_names();
-
 // size_class of each particle: when the radii take at most 8 distinct values (mono, or e.g. a
 // bidisperse initial_state), the rank of the particle's radius among them (0 = smallest);
 // otherwise (a continuous distribution) one of 5 equal-width radius bins over [R_min, R_max].
 std::vector<int> size_classes(const std::vector<double>& radii);
 
-// One VERTEX cell per particle at its centre with the point arrays of particle_arrays(), from
-// the state, the per-particle coordination numbers and the Love-Weber stress (sim/analysis;
-// `stress` (9 components, row-major: component 3a + b is sigma_ab), `pressure` (-tr/3,
-// compression > 0) and `contact_force_sum` are zero without it). Field data: TimeValue
-// (simulated time [s]) and box (lx, ly, lz [m]), read back by the render command.
+// One VERTEX cell per particle at its centre with the point arrays of particle_frame_arrays()
+// (sim/frame_arrays.hpp), from the state, the per-particle coordination numbers and the Love-Weber
+// stress (sim/analysis; `stress` (9 components, row-major: component 3a + b is sigma_ab),
+// `pressure` (-tr/3, compression > 0) and `contact_force_sum` are zero without it). Field data:
+// TimeValue (simulated time [s]) and box (lx, ly, lz [m]), read back by the render command.
 vtkSmartPointer<vtkPolyData> particles_polydata(const State& state,
                                                 std::span<const int> coordination, double time,
                                                 const Box& box,

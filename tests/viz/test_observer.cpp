@@ -115,7 +115,7 @@ TEST_CASE("observer: a whole run's files, series and plots", "[observer]") {
   vizt::no_display();
   TempDir tmp;
   Run run;
-  run.scene.output.views = {"iso", "top"};
+  run.scene.output.views = {View::Iso, View::Top};
   run.scene.output.render_every = 2;
   const fs::path out = tmp / "out";
   {
@@ -270,18 +270,4 @@ TEST_CASE("observer: output keys turn the outputs off", "[observer]") {
   CHECK(fs::exists(out2 / "contacts.pvd"));
   CHECK_FALSE(fs::exists(out2 / "particles.pvd"));
   CHECK(fs::exists(out2 / "renders/final.png"));
-}
-
-TEST_CASE("observer: an unknown color_by is a scene error", "[observer]") {
-  TempDir tmp;
-  Run run;
-  run.scene.output.color_by = "temperature";
-  try {
-    (void)viz::make_output_observer(run.scene, tmp / "out");
-    FAIL("no error");
-  } catch (const SceneError& e) {
-    CHECK(e.key == "output.color_by");
-    CHECK(e.value == "temperature");
-    CHECK_THAT(e.expected, Catch::Matchers::Contains("force_magnitude"));
-  }
 }

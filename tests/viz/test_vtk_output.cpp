@@ -75,11 +75,16 @@ TEST_CASE("particle frame: every point array read back with its values", "[vtk]"
     CHECK(x[2] == s.x[i].z());
   }
   vtkPointData* p = pd->GetPointData();
-  for (const viz::ArrayInfo& a : viz::particle_arrays()) {
-    INFO(a.name);
-    REQUIRE(p->GetArray(a.name) != nullptr);
-    CHECK(p->GetArray(a.name)->GetNumberOfComponents() == a.components);
-    CHECK(p->GetArray(a.name)->GetNumberOfTuples() == 3);
+  // Exactly the arrays the loader lets color_by name, in their order.
+  REQUIRE(std::size_t(p->GetNumberOfArrays()) == particle_frame_arrays().size());
+  for (std::size_t k = 0; k < particle_frame_arrays().size(); ++k) {
+    const FrameArray& a = particle_frame_arrays()[k];
+    const std::string name(a.name);
+    INFO(name);
+    CHECK(p->GetArrayName(int(k)) == name);
+    REQUIRE(p->GetArray(name.c_str()) != nullptr);
+    CHECK(p->GetArray(name.c_str())->GetNumberOfComponents() == a.components);
+    CHECK(p->GetArray(name.c_str())->GetNumberOfTuples() == 3);
   }
   const auto val = [&](const char* name, vtkIdType i, int c = 0) {
     return p->GetArray(name)->GetComponent(i, c);
