@@ -278,6 +278,9 @@ int cmd_run(const RunRequest& req) {
     }
   }
 
+  // Kept to the end: a second signal must not kill the run between its checkpoint and its
+  // outputs, and one often comes (the sweep forwards the Ctrl-C its runs got too; Slurm signals
+  // every process of a job).
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   RunOptions opts;
@@ -300,8 +303,6 @@ int cmd_run(const RunRequest& req) {
                   std::to_string(s.steps()) + ": " + (out / "checkpoint.bin").string());
   };
   const RunResult res = run_simulation(scene, sys, observers, opts);
-  std::signal(SIGINT, SIG_DFL);
-  std::signal(SIGTERM, SIG_DFL);
 
   write_state_csv(out / "final_state.csv", sys.state());
   // The plots were made from the final frame's analysis; reuse it rather than analyse twice.

@@ -4,11 +4,42 @@
 #include <regex>
 #include <set>
 
+#include "campaign/sweep.hpp"
 #include "tests/cli_helpers.hpp"
 
 using namespace cohpack::test;
 
 namespace {
+
+// Starts ARGV (argv[0] a path) in a process group of its own, with `env` ("NAME=value") added to
+// the environment and stdout + stderr appended to `log`.
+pid_t start(const std::vector<std::string>& argv, const std::vector<std::string>& env,
+            const fs::path& log) {
+  const pid_t pid = fork();
+  REQUIRE(pid >= 0);
+  if (pid == 0) {
+    setpgid(0, 0);
+    for (const std::string& e : env) putenv(const_cast<char*>(e.c_str()));
+    const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+    dup2(fd, 1);
+    dup2(fd, 2);
+    std::vector<char*> args;
+    for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+    args.push_back(nullptr);
+    execv(args[0], args.data());
+    _exit(127);
+  }
+  setpgid(pid, pid);  // as the child does: whichever runs first, the group exists for kill(-pid)
+  return pid;
+}
+
+// Waits (up to 120 s) until `file` has more than `n` lines.
+void wait_lines(const fs::path& file, std::size_t n) {
+  const auto t0 = std::chrono::steady_clock::now();
+  while (lines(file) <= n && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(120))
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  REQUIRE(lines(file) > n);
+}
 
 std::string scene(const std::string& name, int seed, double t_end) {
   return R"([run]
@@ -125,6 +156,34 @@ TEST_CASE("cli: sweep --slurm writes valid bash naming every scene once", "[cli]
   CHECK(text.find("#SBATCH --array=0-59\n") != std::string::npos);
   CHECK(text.find("#SBATCH --cpus-per-task=2\n") != std::string::npos);
   CHECK(text.find("--requeue") != std::string::npos);
+}
+
+TEST_CASE("cli: a signal to a sweep's whole process group, repeated, lets its run finish writing",
+          "[cli][sweep]") {
+  // A terminal's Ctrl-C, and Slurm's SIGTERM to a job, reach the sweep and its runs at once, and
+  // then the sweep forwards it: that second signal must not kill a run between its checkpoint
+  // and its summary (a real Slurm showed it did). Signalled every 0.1 ms until the sweep exits.
+  const fs::path d = temp_dir("sweep_group_signal");
+  const fs::path file = write(d, "g.toml", scene("grp", 2, 0.06));
+  const fs::path run = d / "runs" / "grp";
+  const pid_t pid = start({COHPACK_BINARY, "sweep", file.string(), "--runs", (d / "runs").string()},
+                          {}, d / "sweep.txt");
+  wait_lines(run / "timeseries.csv", 21);
+  int status = 0, signals = 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  while (waitpid(pid, &status, WNOHANG) == 0 &&
+         std::chrono::steady_clock::now() - t0 < std::chrono::seconds(60)) {
+    kill(-pid, SIGINT);
+    ++signals;
+    std::this_thread::sleep_for(std::chrono::microseconds(100));
+  }
+  INFO(slurp(d / "sweep.txt") << slurp(run / "console.txt") << signals << " signals");
+  REQUIRE(WIFEXITED(status));
+  CHECK(WEXITSTATUS(status) == 130);
+  CHECK(slurp(run / "console.txt").find("stopped: interrupted") != std::string::npos);
+  CHECK(slurp(run / "summary.json").find("\"stop_reason\": \"interrupted\"") != std::string::npos);
+  CHECK(fs::exists(run / "final_state.csv"));
+  CHECK(cohpack::sweep::run_state(run) == cohpack::sweep::RunState::Resumable);
 }
 
 TEST_CASE("cli: sweep --set changes every scene's runs, and its Slurm tasks'", "[cli][sweep]") {
