@@ -275,16 +275,20 @@ std::string slurm_script(const std::vector<Job>& jobs, const fs::path& binary,
   s << "#!/usr/bin/env bash\n"
     << "# Slurm job array for " << jobs.size()
     << " cohpack scenes, one array task per scene. Written by `cohpack sweep --slurm`.\n"
-    << "# Submit: sbatch THIS_FILE. A task stopped by the time limit or by preemption\n"
-    << "# checkpoints (SIGTERM, 120 s warning) and is requeued; a requeued task resumes from\n"
-    << "# its checkpoint, a finished one is skipped.\n"
+    << "# Submit: sbatch THIS_FILE. 120 s before the time limit (SIGUSR1) a task checkpoints\n"
+    << "# and requeues itself; one stopped by Slurm (SIGTERM: scontrol requeue, preemption,\n"
+    << "# scancel) checkpoints and ends, and Slurm requeues it or not. A requeued or resubmitted\n"
+    << "# task resumes from its checkpoint, a finished one exits at once.\n"
     << "#SBATCH --job-name=cohpack\n"
     << "#SBATCH --array=0-" << (jobs.empty() ? 0 : jobs.size() - 1) << "\n"
     << "#SBATCH --cpus-per-task=" << threads << "\n"
     << "#SBATCH --time=" << time_limit << "\n"
     << "#SBATCH --requeue\n"
-    << "#SBATCH --signal=B:TERM@120\n"
+    // USR1, not TERM: TERM also comes from scancel, which a self-requeue would undo.
+    << "#SBATCH --signal=B:USR1@120\n"
     << "#SBATCH --output=cohpack-%A_%a.log\n"
+    // Slurm truncates the log of a requeued task otherwise: the first attempt's lines would go.
+    << "#SBATCH --open-mode=append\n"
     << "set -u\n"
     << "cd " << quote(workdir.string()) << " || exit 1\n"
     << "COHPACK=${COHPACK:-" << quote(binary.string()) << "}\n"
@@ -300,8 +304,12 @@ std::string slurm_script(const std::vector<Job>& jobs, const fs::path& binary,
     for (const std::string& o : jobs.front().overrides) s << "args+=(--set " << quote(o) << ")\n";
   s << "\"$COHPACK\" \"${args[@]}\" &\n"
     << "child=$!\n"
-    << "trap 'kill -TERM \"$child\"; wait \"$child\"; code=$?; "
-       "scontrol requeue \"${SLURM_ARRAY_JOB_ID}_${SLURM_ARRAY_TASK_ID}\"; exit $code' TERM\n"
+    << "task=\"${SLURM_ARRAY_JOB_ID:-}_${SLURM_ARRAY_TASK_ID}\"\n"
+    << "trap 'echo \"cohpack-slurm: time limit near: checkpointing and requeueing $task\"; "
+       "kill -TERM \"$child\"; wait \"$child\"; code=$?; scontrol requeue \"$task\"; exit $code' "
+       "USR1\n"
+    << "trap 'echo \"cohpack-slurm: SIGTERM: checkpointing $task\"; kill -TERM \"$child\"; "
+       "wait \"$child\"; exit $?' TERM\n"
     << "wait \"$child\"\n";
   return s.str();
 }

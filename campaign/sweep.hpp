@@ -61,7 +61,9 @@ Outcome run(std::vector<Job> jobs, const Options& options, std::ostream& log);
 
 // A Slurm job-array script: one array task per job (index = position in `jobs`), each
 // `cohpack sweep SCENE --jobs 1 --threads-per-job T`, which resumes from the checkpoint when
-// the task is requeued; SIGTERM before the time limit makes the run checkpoint and requeue.
+// the task is requeued or resubmitted. SIGUSR1, 120 s before the time limit, makes the run
+// checkpoint and the task requeue itself; SIGTERM (scancel, scontrol requeue, preemption) makes
+// the run checkpoint and the task end, leaving the requeue to Slurm.
 std::string slurm_script(const std::vector<Job>& jobs, const std::filesystem::path& binary,
                          const std::filesystem::path& workdir,
                          const std::filesystem::path& runs_root, int threads_per_task,

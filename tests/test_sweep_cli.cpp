@@ -41,6 +41,13 @@ void wait_lines(const fs::path& file, std::size_t n) {
   REQUIRE(lines(file) > n);
 }
 
+// The exit code of `pid`, -signal when a signal killed it.
+int exit_code(pid_t pid) {
+  int status = 0;
+  waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -WTERMSIG(status);
+}
+
 std::string scene(const std::string& name, int seed, double t_end) {
   return R"([run]
 name = ")" +
@@ -156,6 +163,8 @@ TEST_CASE("cli: sweep --slurm writes valid bash naming every scene once", "[cli]
   CHECK(text.find("#SBATCH --array=0-59\n") != std::string::npos);
   CHECK(text.find("#SBATCH --cpus-per-task=2\n") != std::string::npos);
   CHECK(text.find("--requeue") != std::string::npos);
+  // A requeued task appends to its log: a real Slurm truncates it otherwise.
+  CHECK(text.find("#SBATCH --open-mode=append\n") != std::string::npos);
 }
 
 TEST_CASE("cli: a signal to a sweep's whole process group, repeated, lets its run finish writing",
@@ -184,6 +193,52 @@ TEST_CASE("cli: a signal to a sweep's whole process group, repeated, lets its ru
   CHECK(slurp(run / "summary.json").find("\"stop_reason\": \"interrupted\"") != std::string::npos);
   CHECK(fs::exists(run / "final_state.csv"));
   CHECK(cohpack::sweep::run_state(run) == cohpack::sweep::RunState::Resumable);
+}
+
+TEST_CASE("cli: the Slurm task's traps: SIGTERM checkpoints and ends it, SIGUSR1 also requeues it",
+          "[cli][sweep]") {
+  // The script run by bash as Slurm would (its variables set, `scontrol` a stand-in that notes
+  // its arguments), signalled on its shell only, as `--signal=B:` and `scancel --batch` do.
+  // SIGTERM (scancel, preemption) must not requeue, or scancel would be undone; SIGUSR1 (the
+  // time limit near) must. The twice-stopped run must end as an uninterrupted one does.
+  const fs::path d = temp_dir("slurm_traps");
+  const fs::path file = write(d, "t.toml", scene("trap", 4, 0.06));
+  REQUIRE(run_cohpack("run " + file.string() + " --threads 1 --out " + (d / "ref").string()).code ==
+          0);
+  fs::create_directories(d / "bin");
+  write(d / "bin", "scontrol", "#!/bin/sh\necho \"$@\" >> " + (d / "scontrol.txt").string() + "\n");
+  fs::permissions(d / "bin" / "scontrol", fs::perms::owner_all);
+  REQUIRE(run_cohpack("sweep " + file.string() + " --runs " + (d / "runs").string() + " --slurm " +
+                      (d / "job.sh").string())
+              .code == 0);
+  const fs::path run = d / "runs" / "trap";
+  const std::vector<std::string> env{"PATH=" + (d / "bin").string() + ":/usr/bin:/bin",
+                                     "SLURM_ARRAY_JOB_ID=7", "SLURM_ARRAY_TASK_ID=0",
+                                     "SLURM_CPUS_PER_TASK=1"};
+  const auto attempt = [&](int sig) {
+    const std::size_t rows = lines(run / "timeseries.csv");
+    const pid_t pid = start({"/bin/bash", (d / "job.sh").string()}, env, d / "task.log");
+    if (sig == 0) return exit_code(pid);
+    wait_lines(run / "timeseries.csv", rows + 20);
+    kill(pid, sig);
+    return exit_code(pid);
+  };
+
+  CHECK(attempt(SIGTERM) == 130);
+  INFO(slurp(d / "task.log"));
+  CHECK_FALSE(fs::exists(d / "scontrol.txt"));
+  CHECK(cohpack::sweep::run_state(run) == cohpack::sweep::RunState::Resumable);
+  CHECK(attempt(SIGUSR1) == 130);
+  CHECK(slurp(d / "scontrol.txt") == "requeue 7_0\n");
+  CHECK(cohpack::sweep::run_state(run) == cohpack::sweep::RunState::Resumable);
+  CHECK(attempt(0) == 0);
+  const std::string log = slurp(run / "log.txt");
+  std::size_t resumes = 0;
+  for (std::size_t at = log.find("resumed at step"); at != std::string::npos;
+       at = log.find("resumed at step", at + 1))
+    ++resumes;
+  CHECK(resumes == 2);
+  CHECK(slurp(run / "final_state.csv") == slurp(d / "ref" / "final_state.csv"));
 }
 
 TEST_CASE("cli: sweep --set changes every scene's runs, and its Slurm tasks'", "[cli][sweep]") {
