@@ -18,6 +18,7 @@
 #include "sim/checkpoint.hpp"
 #include "sim/fileio.hpp"
 #include "sim/run.hpp"
+#include "sim/run_folder.hpp"
 #include "sim/state_io.hpp"
 #include "viz/report_figures.hpp"
 #include "viz/viz.hpp"
@@ -159,34 +160,55 @@ struct PreparedRun {
   std::filesystem::path out;
   std::unique_ptr<System> sys;
   std::optional<LoopState> resume;
+  std::string run_id;  // sim/run_folder.hpp: a new one, or the checkpoint's
 };
 
-std::optional<std::string> finished_stop(const std::filesystem::path& out) {
-  std::ifstream in(out / "summary.json");
-  if (!in) return std::nullopt;
-  try {
-    const nlohmann::json j = nlohmann::json::parse(in);
-    const std::string stop = j.at("run").at("stop_reason").get<std::string>();
-    if (stop == to_string(StopReason::TEnd) || stop == to_string(StopReason::Settled)) return stop;
-  } catch (const nlohmann::json::exception&) {
-  }
-  return std::nullopt;
-}
-
+// Called with the folder locked. A folder whose files are not all of the checkpoint's run, or
+// that lacks the series rows and frames the checkpoint counts on, is refused (InputError, exit 2)
+// before anything is written: resuming it would splice two runs.
 PreparedRun prepare_resume(const RunRequest& req) {
   PreparedRun p;
   p.out = req.resume_dir;
   const std::filesystem::path file = p.out / "checkpoint.bin";
-  if (!std::filesystem::is_directory(p.out))
-    throw InputError("--resume " + req.resume_dir + ": no such run folder");
-  if (!std::filesystem::exists(file))
+  const std::filesystem::path scene_file = p.out / "scene.toml";
+  const FolderState folder = read_folder_state(p.out);
+  if (!std::filesystem::exists(file)) {
+    if (folder.has_scene && !folder.summary_is_current())
+      throw InputError("--resume " + req.resume_dir + ": the run started there last (run id " +
+                       folder.scene_run_id.value_or("none") +
+                       " in scene.toml) stopped before its first checkpoint, so there is nothing "
+                       "to resume" +
+                       (folder.stop_reason ? "; its summary.json is an earlier run's" : "") +
+                       ": start the run anew");
     throw InputError("--resume " + req.resume_dir + ": no checkpoint.bin there to resume from");
+  }
   Checkpoint ck = read_checkpoint(file);
+  if (!folder.has_scene)
+    throw InputError(scene_file.string() +
+                     ": missing; it names the run the folder's files belong "
+                     "to, so checkpoint.bin (run id " +
+                     ck.run_id +
+                     ") cannot be checked against them: restore it, or start the run anew");
+  if (!folder.scene_run_id)
+    throw InputError(scene_file.string() +
+                     ": no run id on its first line (written by an older cohpack, or edited), so "
+                     "checkpoint.bin (run id " +
+                     ck.run_id +
+                     ") cannot be checked against the folder's files: start the run anew");
+  if (*folder.scene_run_id != ck.run_id)
+    throw InputError("--resume " + req.resume_dir + ": checkpoint.bin is of run " + ck.run_id +
+                     ", scene.toml of run " + *folder.scene_run_id +
+                     ": the folder holds the files of two runs, and resuming would splice them "
+                     "(put back run " +
+                     *folder.scene_run_id + "'s checkpoint, or start the run anew)");
   if (ck.kind == CheckpointKind::Failed)
     throw InputError(file.string() +
                      ": written when the run failed (see its log.txt and summary.json); it is "
                      "for inspection, not for resuming: fix the scene and start the run anew");
-  p.scene = parse_scene(ck.resolved_toml, p.out / "scene.toml");
+  p.scene = parse_scene(ck.resolved_toml, scene_file);
+  check_series_resumable(p.out / "timeseries.csv", ck.system.steps, p.scene.run.settle_check_every);
+  viz::check_frames_resumable(p.scene, p.out, ck.loop.frame_times.size());
+  p.run_id = ck.run_id;
   p.scene.run.threads = req.threads > 0 ? req.threads : ck.threads;
   if (req.threads > 0 && req.threads != ck.threads)
     std::cerr << "warning: resuming with " << req.threads << " threads, the run had " << ck.threads
@@ -203,12 +225,17 @@ PreparedRun prepare_resume(const RunRequest& req) {
 int cmd_run(const RunRequest& req) {
   PreparedRun p;
   const bool resuming = !req.resume_dir.empty();
+  std::optional<FolderLock> lock;  // held until the run has written its last output
   if (resuming) {
-    if (const auto stop = finished_stop(req.resume_dir)) {
-      std::cout << req.resume_dir << ": the run has already finished (" << *stop
+    if (!std::filesystem::is_directory(req.resume_dir))
+      throw InputError("--resume " + req.resume_dir + ": no such run folder");
+    // Answered without the lock, so a finished run's folder says so even when read-only.
+    if (const FolderState folder = read_folder_state(req.resume_dir); folder.finished()) {
+      std::cout << req.resume_dir << ": the run has already finished (" << *folder.stop_reason
                 << "); nothing to resume\n";
       return kOk;
     }
+    lock.emplace(req.resume_dir);
     p = prepare_resume(req);
   } else {
     p.scene = load(req.scene_file, req.sets);
@@ -233,7 +260,11 @@ int cmd_run(const RunRequest& req) {
   const std::unique_ptr<RunObserver> outputs = viz::make_output_observer(scene, out);
   ensure_directory(out);
   if (!resuming) {
-    write_file_atomic(out / "scene.toml", scene.resolved_toml);
+    lock.emplace(out);
+    p.run_id = new_run_id();
+    // The first file written: from here on the folder is this run's, and an earlier run's
+    // summary.json (another run id) no longer says the folder's run has finished.
+    write_file_atomic(out / "scene.toml", scene_copy(p.run_id, scene.resolved_toml));
     // A checkpoint left by an earlier attempt of this run must not be resumed into this one.
     std::error_code ec;
     std::filesystem::remove(out / "checkpoint.bin", ec);
@@ -276,6 +307,7 @@ int cmd_run(const RunRequest& req) {
                     sys.threads());
       console.say(buf);
     }
+    console.say("run id " + p.run_id);
   }
 
   std::signal(SIGINT, on_signal);
@@ -288,6 +320,7 @@ int cmd_run(const RunRequest& req) {
   opts.checkpoint = [&](const System& s, const LoopState& loop, CheckpointKind kind) {
     Checkpoint ck;
     ck.kind = kind;
+    ck.run_id = p.run_id;
     ck.resolved_toml = scene.resolved_toml;
     ck.box = bed.box;
     ck.inserted = bed.inserted;
@@ -310,6 +343,7 @@ int cmd_run(const RunRequest& req) {
       plotted ? *plotted : analysis::analyze(sys.state(), &res.final_contacts, sys.params().box);
   analysis::write_analysis_csvs(an, out / "analysis");
   nlohmann::json summary = run_summary(scene, bed, sys, res);
+  summary["run"]["run_id"] = p.run_id;
   summary["analysis"] = analysis::to_json(an);
   write_file_atomic(out / "summary.json", summary.dump(2) + "\n");
   char buf[256];

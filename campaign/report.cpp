@@ -23,6 +23,7 @@
 #include "sim/material.hpp"
 #include "sim/rng.hpp"
 #include "sim/run.hpp"
+#include "sim/run_folder.hpp"
 
 namespace cohpack::report {
 
@@ -558,6 +559,17 @@ void read_run(Case& c) {
                       " has no summary.json (still running, or stopped before "
                       "writing it)";
     if (fs::exists(dir / "checkpoint.bin")) c.status_detail += "; it holds a checkpoint";
+    return;
+  }
+  // A run started in the folder since (another run id in scene.toml) has not finished yet, and
+  // the folder's frames and series are already partly its own.
+  if (const FolderState folder = read_folder_state(dir);
+      folder.stop_reason && !folder.summary_is_current()) {
+    c.status = CaseStatus::Incomplete;
+    c.status_detail = summary_file.string() + " is of an earlier run (run id " +
+                      folder.summary_run_id.value_or("none") + "); the run in " +
+                      (dir / "scene.toml").string() + " (run id " +
+                      folder.scene_run_id.value_or("none") + ") has not finished";
     return;
   }
   const SummaryFile s(summary_file);

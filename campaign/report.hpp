@@ -76,7 +76,7 @@ enum class CaseStatus {
   ReachedTEnd,  // finished at t_end without settling
   Interrupted,  // stopped by a signal (a resumable or abandoned run)
   Failed,       // stopped on a numerical failure
-  Incomplete,   // the run folder exists but holds no summary.json (running, or killed)
+  Incomplete,   // no summary.json of the folder's current run yet (running, or killed)
   Missing,      // no run folder
   Foreign,      // the folder holds another run (other run.name or other parameters)
   NoScene,      // a paper case with no scene in the campaign

@@ -14,10 +14,9 @@
 #include <sstream>
 #include <thread>
 
-#include <nlohmann/json.hpp>
-
 #include "sim/fileio.hpp"
 #include "sim/run.hpp"
+#include "sim/run_folder.hpp"
 #include "sim/scene.hpp"
 
 namespace cohpack::sweep {
@@ -39,17 +38,12 @@ const char* to_string(RunState s) {
 }
 
 RunState run_state(const fs::path& out) {
-  std::ifstream in(out / "summary.json");
-  if (in) {
-    try {
-      const std::string stop = nlohmann::json::parse(in).at("run").at("stop_reason");
-      if (stop == to_string(StopReason::TEnd) || stop == to_string(StopReason::Settled))
-        return RunState::Finished;
-      if (stop == to_string(StopReason::Failed)) return RunState::Failed;
-    } catch (const nlohmann::json::exception&) {
-      // A summary cut by a crash: decide from the checkpoint.
-    }
-  }
+  // Only the summary of the run scene.toml names counts: a re-run that stopped early leaves the
+  // earlier run's summary behind. A summary cut by a crash counts as none.
+  const FolderState folder = read_folder_state(out);
+  if (folder.finished()) return RunState::Finished;
+  if (folder.summary_is_current() && *folder.stop_reason == to_string(StopReason::Failed))
+    return RunState::Failed;
   return fs::exists(out / "checkpoint.bin") ? RunState::Resumable : RunState::New;
 }
 

@@ -14,8 +14,8 @@ namespace cohpack::sweep {
 enum class RunState {
   New,        // no output yet (or a start killed before its first checkpoint): run from scratch
   Resumable,  // a checkpoint and no finished summary: continue with run --resume
-  Finished,   // summary.json says t_end or settled
-  Failed,     // summary.json says failed (numerical guard): left for the user to inspect
+  Finished,   // summary.json of the folder's current run (sim/run_folder.hpp) says t_end or settled
+  Failed,     // it says failed (numerical guard): left for the user to inspect
 };
 const char* to_string(RunState s);
 

@@ -11,6 +11,7 @@ add_library(cohpack_sim STATIC
   rng.cpp
   insertion.cpp
   checkpoint.cpp
+  run_folder.cpp
   neighbour_list.cpp
   system.cpp
   run.cpp

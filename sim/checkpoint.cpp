@@ -14,7 +14,7 @@ namespace {
 
 constexpr char kMagic[] = "COHPACK-CHECKPOINT\n";
 constexpr std::size_t kMagicSize = sizeof kMagic - 1;
-constexpr std::uint32_t kVersion = 1;
+constexpr std::uint32_t kVersion = 2;  // 2: the run id after the kind
 constexpr std::uint32_t kByteOrder = 0x01020304;
 
 std::uint64_t fnv1a(const char* p, std::size_t n) {
@@ -168,6 +168,7 @@ void write_checkpoint(const std::filesystem::path& file, const Checkpoint& ck) {
   w.pod(kVersion);
   w.pod(kByteOrder);
   w.pod(std::uint8_t(ck.kind));
+  w.str(ck.run_id);
   w.str(ck.resolved_toml);
   w.pod(std::array<double, 3>{ck.box.lx, ck.box.ly, ck.box.lz});
   w.pod(std::uint8_t(ck.inserted));
@@ -216,6 +217,12 @@ Checkpoint read_checkpoint(const std::filesystem::path& file) {
   Reader r(data, data.size(), name);
   r.skip(kMagicSize);
   const auto version = r.pod<std::uint32_t>();
+  if (version == 1)
+    r.fail(
+        "format version 1, written by an older cohpack (without a run id); this cohpack reads "
+        "version " +
+        std::to_string(kVersion) +
+        ": resume it with the cohpack that wrote it, or start the run anew");
   if (version != kVersion)
     r.fail("format version " + std::to_string(version) + ", this cohpack reads version " +
            std::to_string(kVersion));
@@ -231,6 +238,7 @@ Checkpoint read_checkpoint(const std::filesystem::path& file) {
   const auto kind = b.pod<std::uint8_t>();
   if (kind > std::uint8_t(CheckpointKind::Failed)) b.fail("unknown checkpoint kind");
   ck.kind = CheckpointKind(kind);
+  ck.run_id = b.str("the run id");
   ck.resolved_toml = b.str("the scene");
   const auto box = b.pod<std::array<double, 3>>();
   ck.box = {box[0], box[1], box[2]};

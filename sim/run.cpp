@@ -256,6 +256,45 @@ void TimeSeriesWriter::on_resume(const ResumePoint& r) {
   if (!*out_) throw OutputError("cannot write " + file_.string());
 }
 
+void check_series_resumable(const std::filesystem::path& file, std::int64_t step,
+                            std::int64_t sample_every) {
+  const std::int64_t every = std::max<std::int64_t>(1, sample_every);
+  const std::int64_t last = step / every * every;
+  const std::string needs = "the checkpoint is at step " + std::to_string(step) +
+                            ", so the series needs a row every " + std::to_string(every) +
+                            " steps from step 0 through step " + std::to_string(last);
+  const std::string advice =
+      ": it was changed since the run stopped; resuming would splice two series (restore it, or "
+      "start the run anew)";
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(file, ec))
+    throw InputError(file.string() + ": missing; " + needs + advice);
+  std::ifstream in(file);
+  std::string line;
+  if (!std::getline(in, line) || line + "\n" != kTimeSeriesHeader)
+    throw InputError(file.string() + ": does not start with the time-series header; " + needs +
+                     advice);
+  // The same rows TimeSeriesWriter::on_resume keeps: regular ones, up to the checkpoint.
+  std::int64_t expected = 0;
+  while (expected <= last && std::getline(in, line)) {
+    if (in.eof()) break;  // a cut last line (no newline)
+    long long row = -1;
+    const std::size_t comma = line.find(',');
+    if (comma == std::string::npos || std::sscanf(line.c_str() + comma + 1, "%lld", &row) != 1)
+      break;
+    if (row > step) break;
+    if (row % every != 0) continue;
+    if (row != expected) break;
+    expected += every;
+  }
+  if (expected <= last)
+    throw InputError(file.string() + ": " +
+                     (expected == 0
+                          ? std::string("no row at step 0")
+                          : "rows through step " + std::to_string(expected - every) + " only") +
+                     "; " + needs + advice);
+}
+
 void TimeSeriesWriter::on_sample(const Sample& s) {
   if (!out_) {
     out_ = std::make_unique<std::ofstream>(write_to_, std::ios::trunc);

@@ -143,6 +143,13 @@ class TimeSeriesWriter : public RunObserver {
   std::unique_ptr<std::ofstream> out_;
 };
 
+// Throws InputError unless `file` can continue a series at checkpoint step `step`: it exists,
+// starts with the header and holds a row every `sample_every` steps from step 0 through the last
+// one at or before `step` (rows after it are redone by the resumed run). A series that was
+// removed, cut or replaced since the checkpoint would otherwise be spliced.
+void check_series_resumable(const std::filesystem::path& file, std::int64_t step,
+                            std::int64_t sample_every);
+
 // The time loop's own counters: with a SystemSnapshot, what a checkpoint holds.
 struct LoopState {
   std::vector<double> frame_times;  // the regular frames written so far [s]

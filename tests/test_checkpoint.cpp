@@ -125,8 +125,8 @@ TEST_CASE("checkpoint: interrupted and resumed runs end bit-identical", "[checkp
     opts.resume = resume ? &*resume : nullptr;
     opts.checkpoint = [&](const System& s, const LoopState& loop, CheckpointKind kind) {
       CHECK(kind == CheckpointKind::Interrupted);
-      write_checkpoint(file, {kind, run.scene.resolved_toml, run.bed.box, run.bed.inserted,
-                              s.threads(), s.snapshot(), loop});
+      write_checkpoint(file, {kind, "ckpt-run", run.scene.resolved_toml, run.bed.box,
+                              run.bed.inserted, s.threads(), s.snapshot(), loop});
     };
     const RunResult r = run_simulation(run.scene, *sys, stopper, opts);
     ++segments;
@@ -135,6 +135,7 @@ TEST_CASE("checkpoint: interrupted and resumed runs end bit-identical", "[checkp
     // Throw the solver away and rebuild it from the file alone.
     Checkpoint ck = read_checkpoint(file);
     CHECK(ck.system.steps == sys->steps());
+    CHECK(ck.run_id == "ckpt-run");
     const Scene scene = parse_scene(ck.resolved_toml, "ckpt.toml");
     SolverParams p = solver_params(scene, ck.box);
     p.threads = ck.threads;
@@ -159,8 +160,8 @@ TEST_CASE("checkpoint: damaged files are rejected naming the file", "[checkpoint
   const fs::path file = temp_file("damaged.bin");
   LoopState loop;
   loop.frame_times = {0.0};
-  write_checkpoint(file, {CheckpointKind::Periodic, run.scene.resolved_toml, run.bed.box, true, 1,
-                          sys.snapshot(), loop});
+  write_checkpoint(file, {CheckpointKind::Periodic, "20250102T030405Z-0123456789abcdef",
+                          run.scene.resolved_toml, run.bed.box, true, 1, sys.snapshot(), loop});
   std::string good;
   {
     std::ifstream in(file, std::ios::binary);
@@ -168,6 +169,7 @@ TEST_CASE("checkpoint: damaged files are rejected naming the file", "[checkpoint
   }
   const Checkpoint back = read_checkpoint(file);
   CHECK(back.system.steps == 200);
+  CHECK(back.run_id == "20250102T030405Z-0123456789abcdef");
   CHECK(back.loop.frame_times == loop.frame_times);
   CHECK(same_bits(back.system.state.x, sys.state().x));
 
@@ -191,6 +193,8 @@ TEST_CASE("checkpoint: damaged files are rejected naming the file", "[checkpoint
   std::string version = good;
   version[19] = 9;  // the format version follows the 19-byte header line
   rejected(version, "format version 9");
+  version[19] = 1;  // the format before the run id
+  rejected(version, "format version 1, written by an older cohpack (without a run id)");
   fs::remove(file);
   CHECK_THROWS_AS(read_checkpoint(file), InputError);
 }

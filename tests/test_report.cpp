@@ -9,9 +9,10 @@
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
 
+#include "campaign/report.hpp"
 #include "report_helpers.hpp"
 #include "sim/fileio.hpp"
-#include "campaign/report.hpp"
+#include "sim/run_folder.hpp"
 
 using namespace cohpack;
 using namespace cohpack::report;
@@ -212,6 +213,28 @@ TEST_CASE("report: run status and partial campaigns", "[report]") {
   const Campaign none = collect({scenes}, d / "empty", {});
   CHECK(none.cases.size() == 4);  // no paper tables given: only the scenes
   CHECK(none.count(CaseStatus::Missing) == 4);
+  fs::remove_all(d);
+}
+
+TEST_CASE("report: a summary.json outdated by a later run in the folder is not compared",
+          "[report]") {
+  const fs::path d = fresh_dir("outdated");
+  write(d / "scenes/a.toml", tiny_scene("a-small", "hertz", true));
+  const fs::path run = d / "runs/a-small";
+  fake_run(run, "a-small", "settled", 0.5, 4.5);
+  nlohmann::json j = nlohmann::json::parse(slurp(run / "summary.json"));
+  j["run"]["run_id"] = "run-1";
+  write(run / "summary.json", j.dump(2));
+  const CaseKey key{NormalModel::Hertz, true, Distribution::Mono, 75};
+  write(run / "scene.toml", scene_copy("run-1", ""));
+  CHECK(collect({d / "scenes"}, d / "runs", {}).find(key)->status == CaseStatus::Settled);
+  write(run / "scene.toml", scene_copy("run-2", ""));  // a re-run started, and stopped early
+  const Campaign c = collect({d / "scenes"}, d / "runs", {});
+  const Case& a = *c.find(key);
+  CHECK(a.status == CaseStatus::Incomplete);
+  CHECK(a.status_detail.find("is of an earlier run (run id run-1)") != std::string::npos);
+  CHECK(a.status_detail.find("(run id run-2) has not finished") != std::string::npos);
+  CHECK_FALSE(a.run.has_value());
   fs::remove_all(d);
 }
 

@@ -159,3 +159,39 @@ TEST_CASE("cli: sweep --set changes every scene's runs, and its Slurm tasks'", "
   CHECK(slurp(d / "job.sh").find("args+=(--set 'output.every=5e-3')") != std::string::npos);
   REQUIRE(std::system(("bash -n " + (d / "job.sh").string()).c_str()) == 0);
 }
+
+TEST_CASE("cli: sweep reruns or resumes a finished run's folder whose re-run stopped early",
+          "[cli][sweep]") {
+  const fs::path d = temp_dir("sweep_rerun");
+  fs::create_directories(d / "scenes");
+  const fs::path r = write(d / "scenes", "r.toml", scene("sw-r", 5, 0.06));
+  const fs::path s = write(d / "scenes", "s.toml", scene("sw-s", 6, 0.06));
+  const fs::path runs = d / "runs";
+  REQUIRE(
+      run_cohpack("sweep " + (d / "scenes").string() + " --jobs 2 --runs " + runs.string()).code ==
+      0);
+  // Re-runs killed: sw-r before its first checkpoint, sw-s after one. Each leaves the earlier
+  // run's summary.json ("t_end") beside its own scene.toml.
+  REQUIRE(rerun_and_signal(
+              {"run", r.string(), "--out", (runs / "sw-r").string(), "--checkpoint-every", "0"},
+              runs / "sw-r", 20, SIGKILL) < 0);
+  REQUIRE(rerun_and_signal(
+              {"run", s.string(), "--out", (runs / "sw-s").string(), "--checkpoint-every", "0.01"},
+              runs / "sw-s", 20, SIGKILL) < 0);
+  for (const char* name : {"sw-r", "sw-s"})
+    REQUIRE(slurp(runs / name / "summary.json").find("\"t_end\"") != std::string::npos);
+
+  const Result again =
+      run_cohpack("sweep " + (d / "scenes").string() + " --jobs 2 --runs " + runs.string());
+  INFO(again.output);
+  CHECK(again.code == 0);
+  CHECK(again.output.find("2 scenes: 0 finished, 2 to run (1 resumed") != std::string::npos);
+  CHECK(again.output.find("2/2 finished (2 now)") != std::string::npos);
+  CHECK(slurp(runs / "sw-s" / "console.txt").find("resumed at step") != std::string::npos);
+  for (const char* name : {"sw-r", "sw-s"}) {
+    INFO(name);
+    const Result done = run_cohpack("run --resume " + (runs / name).string());
+    CHECK(done.code == 0);
+    CHECK(done.output.find("already finished") != std::string::npos);
+  }
+}

@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <optional>
+#include <utility>
 
 #include <vtkPolyData.h>
 
@@ -152,6 +153,23 @@ class OutputObserver : public RunObserver {
 const analysis::Analysis* final_analysis(const RunObserver& observer) {
   const auto* o = dynamic_cast<const OutputObserver*>(&observer);
   return o && o->final_analysis() ? &*o->final_analysis() : nullptr;
+}
+
+void check_frames_resumable(const Scene& scene, const std::filesystem::path& out_dir,
+                            std::size_t frames) {
+  for (const auto& [stem, on] : {std::pair<const char*, bool>{"particles", scene.output.frames},
+                                 std::pair<const char*, bool>{"contacts", scene.output.contacts}}) {
+    if (!on) continue;
+    for (std::size_t k = 0; k < frames; ++k) {
+      const std::filesystem::path f = out_dir / "frames" / (numbered(stem, int(k)) + ".vtp");
+      std::error_code ec;
+      if (!std::filesystem::is_regular_file(f, ec))
+        throw InputError(f.string() + ": missing; the checkpoint lists " + std::to_string(frames) +
+                         " frames written before it, which the resumed series keeps: the folder "
+                         "was changed since the run stopped (restore frames/, or start the run "
+                         "anew)");
+    }
+  }
 }
 
 std::unique_ptr<RunObserver> make_output_observer(const Scene& scene,

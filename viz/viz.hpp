@@ -25,6 +25,12 @@ namespace cohpack::viz {
 std::unique_ptr<RunObserver> make_output_observer(const Scene& scene,
                                                   const std::filesystem::path& out_dir);
 
+// Throws InputError unless every frame a resume keeps (the first `frames` of each series the
+// scene writes, as the checkpoint lists them) is in out_dir/frames/: the .pvd series would
+// otherwise list files that are gone.
+void check_frames_resumable(const Scene& scene, const std::filesystem::path& out_dir,
+                            std::size_t frames);
+
 // The analysis behind the plots, made at the final frame by an observer from
 // make_output_observer (nullptr before the final frame, with plots off, or for another
 // observer): reuse it, e.g. analysis::to_json(*a) for summary.json, rather than analysing the
