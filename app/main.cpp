@@ -30,8 +30,53 @@ using namespace cohpack;
 enum ExitCode : int { kOk = 0, kBadInput = 2, kNumerical = 3, kOutput = 4, kInterrupted = 130 };
 
 std::atomic<bool> g_interrupt{false};
-extern "C" void on_signal(int) {
+std::atomic<int> g_signal{0};  // the signal that raised g_interrupt
+extern "C" void on_signal(int sig) {
+  g_signal.store(sig);
   g_interrupt.store(true);
+}
+
+// While alive, the signals that stop a run or a sweep cleanly (a checkpoint, the outputs, exit
+// 130) raise g_interrupt: Ctrl-C, kill, a hung-up terminal, and a closed standard output (SIGPIPE:
+// `cohpack run ... | head -1` stops the run rather than letting it run on unread). A SIGHUP that
+// was ignored when cohpack started (nohup) stays ignored. The earlier dispositions come back at
+// the end: SIGPIPE is then ignored (main), so the last lines to a closed pipe fail silently.
+class StopSignals {
+ public:
+  StopSignals() {
+    for (const int sig : kSignals) {
+      void (*const was)(int) = std::signal(sig, on_signal);
+      if (sig == SIGHUP && was == SIG_IGN) std::signal(sig, SIG_IGN);  // nohup
+      previous_.push_back(was);
+    }
+  }
+  StopSignals(const StopSignals&) = delete;
+  StopSignals& operator=(const StopSignals&) = delete;
+  ~StopSignals() { restore(); }
+  void restore() {
+    for (std::size_t k = 0; k < previous_.size(); ++k) std::signal(kSignals[k], previous_[k]);
+    previous_.clear();
+  }
+
+ private:
+  static constexpr int kSignals[] = {SIGINT, SIGTERM, SIGHUP, SIGPIPE};
+  std::vector<void (*)(int)> previous_;
+};
+
+// How a run stopped by g_interrupt was stopped, for its summary and last line.
+std::string interrupted_by(int sig) {
+  switch (sig) {
+    case SIGINT:
+      return "interrupted by SIGINT (Ctrl-C)";
+    case SIGTERM:
+      return "interrupted by SIGTERM";
+    case SIGHUP:
+      return "interrupted by SIGHUP (the terminal hung up)";
+    case SIGPIPE:
+      return "interrupted by SIGPIPE (standard output was closed)";
+    default:
+      return "interrupted by a signal";
+  }
 }
 
 std::string hms(double seconds) {
@@ -42,12 +87,13 @@ std::string hms(double seconds) {
   return buf;
 }
 
-// Prints progress and keeps the same lines in OUT/log.txt.
+// Prints progress and keeps the same lines in OUT/log.txt. Once standard output fails (EPIPE
+// from a closed pipe, a full disk) std::cout stays failed and prints nothing more; the log goes on.
 class ConsoleObserver : public RunObserver {
  public:
   explicit ConsoleObserver(std::ostream* log) : log_(log) {}
   void say(const std::string& line) {
-    std::cout << line << std::endl;
+    if (std::cout) std::cout << line << std::endl;
     if (log_) *log_ << line << std::endl;
   }
   void on_warning(const std::string& w) override { say("warning: " + w); }
@@ -283,6 +329,7 @@ int cmd_run(const RunRequest& req) {
   observers.add(&timeseries);
   observers.add(outputs.get());
   observers.add(&fresh);  // last: after the first frame and sample were written
+  StopSignals signals;    // before the first line printed, which may find stdout closed
   {
     char buf[256];
     std::snprintf(buf, sizeof buf,
@@ -310,8 +357,6 @@ int cmd_run(const RunRequest& req) {
     console.say("run id " + p.run_id);
   }
 
-  std::signal(SIGINT, on_signal);
-  std::signal(SIGTERM, on_signal);
   RunOptions opts;
   opts.interrupt = &g_interrupt;
   opts.resume = p.resume ? &*p.resume : nullptr;
@@ -332,9 +377,9 @@ int cmd_run(const RunRequest& req) {
       console.say(std::string("checkpoint (") + to_string(kind) + ") written at step " +
                   std::to_string(s.steps()) + ": " + (out / "checkpoint.bin").string());
   };
-  const RunResult res = run_simulation(scene, sys, observers, opts);
-  std::signal(SIGINT, SIG_DFL);
-  std::signal(SIGTERM, SIG_DFL);
+  RunResult res = run_simulation(scene, sys, observers, opts);
+  signals.restore();
+  if (res.stop == StopReason::Interrupted) res.message = interrupted_by(g_signal.load());
 
   write_state_csv(out / "final_state.csv", sys.state());
   // The plots were made from the final frame's analysis; reuse it rather than analyse twice.
@@ -560,8 +605,7 @@ int cmd_sweep(const SweepRequest& req) {
   opt.threads_per_job = req.threads_per_job;
   opt.report_every = req.report_every;
   opt.interrupt = &g_interrupt;
-  std::signal(SIGINT, on_signal);
-  std::signal(SIGTERM, on_signal);
+  StopSignals signals;
   const sweep::Outcome o = sweep::run(jobs, opt, std::cout);
   std::cout << "sweep: " << o.skipped + o.finished << "/" << jobs.size() << " finished ("
             << o.finished << " now), " << o.interrupted << " interrupted, " << o.failed << " failed"
@@ -576,6 +620,9 @@ int main(int argc, char** argv) {
   // A file size limit (ulimit -f) must fail the write (exit 4, a message naming the file), not
   // kill the process and leave a temporary behind.
   std::signal(SIGXFSZ, SIG_IGN);
+  // Nor may a closed standard output (`cohpack check ... | head -1`): writes to it then fail
+  // with EPIPE. A run or sweep stops cleanly on it instead (StopSignals).
+  std::signal(SIGPIPE, SIG_IGN);
   CLI::App app{"cohpack: DEM packing of cohesive micro-sized particles"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "cohpack 0.1");

@@ -260,3 +260,44 @@ TEST_CASE("cli: resume refuses a folder whose files are not all of its checkpoin
   REQUIRE(r.code == 0);
   check_same_run(a, whole);
 }
+
+TEST_CASE("cli: SIGHUP and a closed standard output stop a run as Ctrl-C does",
+          "[cli][checkpoint]") {
+  const fs::path d = temp_dir("hup");
+  const fs::path scene = write(d, "s.toml", settling_scene());
+  // Started as nohup does, SIGHUP is ignored: the run goes on to t_end (the reference).
+  const fs::path whole = d / "whole";
+  REQUIRE(run_and_signal({"run", scene.string(), "--out", whole.string()}, whole, 20, SIGHUP,
+                         /*ignore_sighup=*/true) == 0);
+  REQUIRE(slurp(whole / "summary.json").find("\"segments\": 1") != std::string::npos);
+  REQUIRE(json_string(whole / "summary.json", "stop_reason") == "t_end");
+
+  const fs::path hup = d / "hup";
+  REQUIRE(run_and_signal({"run", scene.string(), "--out", hup.string()}, hup, 20, SIGHUP) == 130);
+  CHECK(fs::exists(hup / "checkpoint.bin"));
+  CHECK(json_string(hup / "summary.json", "stop_reason") == "interrupted");
+  CHECK(json_string(hup / "summary.json", "stop_message").find("SIGHUP") != std::string::npos);
+
+  // `cohpack run ... | true`: the first line finds the pipe closed.
+  const fs::path pipe = d / "pipe";
+  const pid_t pid =
+      start_cohpack({"run", scene.string(), "--out", pipe.string()}, ChildOutput::ClosedPipe);
+  CHECK(wait_exit(pid) == 130);
+  CHECK(fs::exists(pipe / "checkpoint.bin"));
+  CHECK(json_string(pipe / "summary.json", "stop_message") ==
+        "interrupted by SIGPIPE (standard output was closed)");
+  // The lines stdout lost are in the log.
+  CHECK(slurp(pipe / "log.txt").find("resume with: cohpack run --resume") != std::string::npos);
+
+  for (const fs::path& out : {hup, pipe}) {
+    INFO(out);
+    const Result r = run_cohpack("run --resume " + out.string());
+    INFO(r.output);
+    REQUIRE(r.code == 0);
+    check_same_run(out, whole);
+  }
+
+  // Other commands just stop printing: `check ... | true` exits 0 (it was 141, killed).
+  const pid_t check = start_cohpack({"check", scene.string()}, ChildOutput::ClosedPipe);
+  CHECK(wait_exit(check) == 0);
+}
