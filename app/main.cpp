@@ -18,6 +18,7 @@
 #include "sim/checkpoint.hpp"
 #include "sim/fileio.hpp"
 #include "sim/run.hpp"
+#include "sim/run_folder.hpp"
 #include "sim/state_io.hpp"
 #include "viz/report_figures.hpp"
 #include "viz/viz.hpp"
@@ -29,8 +30,53 @@ using namespace cohpack;
 enum ExitCode : int { kOk = 0, kBadInput = 2, kNumerical = 3, kOutput = 4, kInterrupted = 130 };
 
 std::atomic<bool> g_interrupt{false};
-extern "C" void on_signal(int) {
+std::atomic<int> g_signal{0};  // the signal that raised g_interrupt
+extern "C" void on_signal(int sig) {
+  g_signal.store(sig);
   g_interrupt.store(true);
+}
+
+// While alive, the signals that stop a run or a sweep cleanly (a checkpoint, the outputs, exit
+// 130) raise g_interrupt: Ctrl-C, kill, a hung-up terminal, and a closed standard output (SIGPIPE:
+// `cohpack run ... | head -1` stops the run rather than letting it run on unread). A SIGHUP that
+// was ignored when cohpack started (nohup) stays ignored. The earlier dispositions come back at
+// the end: SIGPIPE is then ignored (main), so the last lines to a closed pipe fail silently.
+class StopSignals {
+ public:
+  StopSignals() {
+    for (const int sig : kSignals) {
+      void (*const was)(int) = std::signal(sig, on_signal);
+      if (sig == SIGHUP && was == SIG_IGN) std::signal(sig, SIG_IGN);  // nohup
+      previous_.push_back(was);
+    }
+  }
+  StopSignals(const StopSignals&) = delete;
+  StopSignals& operator=(const StopSignals&) = delete;
+  ~StopSignals() { restore(); }
+  void restore() {
+    for (std::size_t k = 0; k < previous_.size(); ++k) std::signal(kSignals[k], previous_[k]);
+    previous_.clear();
+  }
+
+ private:
+  static constexpr int kSignals[] = {SIGINT, SIGTERM, SIGHUP, SIGPIPE};
+  std::vector<void (*)(int)> previous_;
+};
+
+// How a run stopped by g_interrupt was stopped, for its summary and last line.
+std::string interrupted_by(int sig) {
+  switch (sig) {
+    case SIGINT:
+      return "interrupted by SIGINT (Ctrl-C)";
+    case SIGTERM:
+      return "interrupted by SIGTERM";
+    case SIGHUP:
+      return "interrupted by SIGHUP (the terminal hung up)";
+    case SIGPIPE:
+      return "interrupted by SIGPIPE (standard output was closed)";
+    default:
+      return "interrupted by a signal";
+  }
 }
 
 std::string hms(double seconds) {
@@ -41,12 +87,13 @@ std::string hms(double seconds) {
   return buf;
 }
 
-// Prints progress and keeps the same lines in OUT/log.txt.
+// Prints progress and keeps the same lines in OUT/log.txt. Once standard output fails (EPIPE
+// from a closed pipe, a full disk) std::cout stays failed and prints nothing more; the log goes on.
 class ConsoleObserver : public RunObserver {
  public:
   explicit ConsoleObserver(std::ostream* log) : log_(log) {}
   void say(const std::string& line) {
-    std::cout << line << std::endl;
+    if (std::cout) std::cout << line << std::endl;
     if (log_) *log_ << line << std::endl;
   }
   void on_warning(const std::string& w) override { say("warning: " + w); }
@@ -159,34 +206,55 @@ struct PreparedRun {
   std::filesystem::path out;
   std::unique_ptr<System> sys;
   std::optional<LoopState> resume;
+  std::string run_id;  // sim/run_folder.hpp: a new one, or the checkpoint's
 };
 
-std::optional<std::string> finished_stop(const std::filesystem::path& out) {
-  std::ifstream in(out / "summary.json");
-  if (!in) return std::nullopt;
-  try {
-    const nlohmann::json j = nlohmann::json::parse(in);
-    const std::string stop = j.at("run").at("stop_reason").get<std::string>();
-    if (stop == to_string(StopReason::TEnd) || stop == to_string(StopReason::Settled)) return stop;
-  } catch (const nlohmann::json::exception&) {
-  }
-  return std::nullopt;
-}
-
+// Called with the folder locked. A folder whose files are not all of the checkpoint's run, or
+// that lacks the series rows and frames the checkpoint counts on, is refused (InputError, exit 2)
+// before anything is written: resuming it would splice two runs.
 PreparedRun prepare_resume(const RunRequest& req) {
   PreparedRun p;
   p.out = req.resume_dir;
   const std::filesystem::path file = p.out / "checkpoint.bin";
-  if (!std::filesystem::is_directory(p.out))
-    throw InputError("--resume " + req.resume_dir + ": no such run folder");
-  if (!std::filesystem::exists(file))
+  const std::filesystem::path scene_file = p.out / "scene.toml";
+  const FolderState folder = read_folder_state(p.out);
+  if (!std::filesystem::exists(file)) {
+    if (folder.has_scene && !folder.summary_is_current())
+      throw InputError("--resume " + req.resume_dir + ": the run started there last (run id " +
+                       folder.scene_run_id.value_or("none") +
+                       " in scene.toml) stopped before its first checkpoint, so there is nothing "
+                       "to resume" +
+                       (folder.stop_reason ? "; its summary.json is an earlier run's" : "") +
+                       ": start the run anew");
     throw InputError("--resume " + req.resume_dir + ": no checkpoint.bin there to resume from");
+  }
   Checkpoint ck = read_checkpoint(file);
+  if (!folder.has_scene)
+    throw InputError(scene_file.string() +
+                     ": missing; it names the run the folder's files belong "
+                     "to, so checkpoint.bin (run id " +
+                     ck.run_id +
+                     ") cannot be checked against them: restore it, or start the run anew");
+  if (!folder.scene_run_id)
+    throw InputError(scene_file.string() +
+                     ": no run id on its first line (written by an older cohpack, or edited), so "
+                     "checkpoint.bin (run id " +
+                     ck.run_id +
+                     ") cannot be checked against the folder's files: start the run anew");
+  if (*folder.scene_run_id != ck.run_id)
+    throw InputError("--resume " + req.resume_dir + ": checkpoint.bin is of run " + ck.run_id +
+                     ", scene.toml of run " + *folder.scene_run_id +
+                     ": the folder holds the files of two runs, and resuming would splice them "
+                     "(put back run " +
+                     *folder.scene_run_id + "'s checkpoint, or start the run anew)");
   if (ck.kind == CheckpointKind::Failed)
     throw InputError(file.string() +
                      ": written when the run failed (see its log.txt and summary.json); it is "
                      "for inspection, not for resuming: fix the scene and start the run anew");
-  p.scene = parse_scene(ck.resolved_toml, p.out / "scene.toml");
+  p.scene = parse_scene(ck.resolved_toml, scene_file);
+  check_series_resumable(p.out / "timeseries.csv", ck.system.steps, p.scene.run.settle_check_every);
+  viz::check_frames_resumable(p.scene, p.out, ck.loop.frame_times.size());
+  p.run_id = ck.run_id;
   p.scene.run.threads = req.threads > 0 ? req.threads : ck.threads;
   if (req.threads > 0 && req.threads != ck.threads)
     std::cerr << "warning: resuming with " << req.threads << " threads, the run had " << ck.threads
@@ -203,12 +271,17 @@ PreparedRun prepare_resume(const RunRequest& req) {
 int cmd_run(const RunRequest& req) {
   PreparedRun p;
   const bool resuming = !req.resume_dir.empty();
+  std::optional<FolderLock> lock;  // held until the run has written its last output
   if (resuming) {
-    if (const auto stop = finished_stop(req.resume_dir)) {
-      std::cout << req.resume_dir << ": the run has already finished (" << *stop
+    if (!std::filesystem::is_directory(req.resume_dir))
+      throw InputError("--resume " + req.resume_dir + ": no such run folder");
+    // Answered without the lock, so a finished run's folder says so even when read-only.
+    if (const FolderState folder = read_folder_state(req.resume_dir); folder.finished()) {
+      std::cout << req.resume_dir << ": the run has already finished (" << *folder.stop_reason
                 << "); nothing to resume\n";
       return kOk;
     }
+    lock.emplace(req.resume_dir);
     p = prepare_resume(req);
   } else {
     p.scene = load(req.scene_file, req.sets);
@@ -233,7 +306,11 @@ int cmd_run(const RunRequest& req) {
   const std::unique_ptr<RunObserver> outputs = viz::make_output_observer(scene, out);
   ensure_directory(out);
   if (!resuming) {
-    write_file_atomic(out / "scene.toml", scene.resolved_toml);
+    lock.emplace(out);
+    p.run_id = new_run_id();
+    // The first file written: from here on the folder is this run's, and an earlier run's
+    // summary.json (another run id) no longer says the folder's run has finished.
+    write_file_atomic(out / "scene.toml", scene_copy(p.run_id, scene.resolved_toml));
     // A checkpoint left by an earlier attempt of this run must not be resumed into this one.
     std::error_code ec;
     std::filesystem::remove(out / "checkpoint.bin", ec);
@@ -252,6 +329,10 @@ int cmd_run(const RunRequest& req) {
   observers.add(&timeseries);
   observers.add(outputs.get());
   observers.add(&fresh);  // last: after the first frame and sample were written
+  // Before the first line printed, which may find stdout closed; kept to the end of the command:
+  // a second signal must not kill the run between its checkpoint and its outputs, and one often
+  // comes (the sweep forwards the Ctrl-C its runs got too; Slurm signals every process of a job).
+  StopSignals signals;
   {
     char buf[256];
     std::snprintf(buf, sizeof buf,
@@ -276,13 +357,9 @@ int cmd_run(const RunRequest& req) {
                     sys.threads());
       console.say(buf);
     }
+    console.say("run id " + p.run_id);
   }
 
-  // Kept to the end: a second signal must not kill the run between its checkpoint and its
-  // outputs, and one often comes (the sweep forwards the Ctrl-C its runs got too; Slurm signals
-  // every process of a job).
-  std::signal(SIGINT, on_signal);
-  std::signal(SIGTERM, on_signal);
   RunOptions opts;
   opts.interrupt = &g_interrupt;
   opts.resume = p.resume ? &*p.resume : nullptr;
@@ -291,6 +368,7 @@ int cmd_run(const RunRequest& req) {
   opts.checkpoint = [&](const System& s, const LoopState& loop, CheckpointKind kind) {
     Checkpoint ck;
     ck.kind = kind;
+    ck.run_id = p.run_id;
     ck.resolved_toml = scene.resolved_toml;
     ck.box = bed.box;
     ck.inserted = bed.inserted;
@@ -302,7 +380,8 @@ int cmd_run(const RunRequest& req) {
       console.say(std::string("checkpoint (") + to_string(kind) + ") written at step " +
                   std::to_string(s.steps()) + ": " + (out / "checkpoint.bin").string());
   };
-  const RunResult res = run_simulation(scene, sys, observers, opts);
+  RunResult res = run_simulation(scene, sys, observers, opts);
+  if (res.stop == StopReason::Interrupted) res.message = interrupted_by(g_signal.load());
 
   write_state_csv(out / "final_state.csv", sys.state());
   // The plots were made from the final frame's analysis; reuse it rather than analyse twice.
@@ -311,6 +390,7 @@ int cmd_run(const RunRequest& req) {
       plotted ? *plotted : analysis::analyze(sys.state(), &res.final_contacts, sys.params().box);
   analysis::write_analysis_csvs(an, out / "analysis");
   nlohmann::json summary = run_summary(scene, bed, sys, res);
+  summary["run"]["run_id"] = p.run_id;
   summary["analysis"] = analysis::to_json(an);
   write_file_atomic(out / "summary.json", summary.dump(2) + "\n");
   char buf[256];
@@ -527,8 +607,7 @@ int cmd_sweep(const SweepRequest& req) {
   opt.threads_per_job = req.threads_per_job;
   opt.report_every = req.report_every;
   opt.interrupt = &g_interrupt;
-  std::signal(SIGINT, on_signal);
-  std::signal(SIGTERM, on_signal);
+  StopSignals signals;
   const sweep::Outcome o = sweep::run(jobs, opt, std::cout);
   std::cout << "sweep: " << o.skipped + o.finished << "/" << jobs.size() << " finished ("
             << o.finished << " now), " << o.interrupted << " interrupted, " << o.failed << " failed"
@@ -543,6 +622,9 @@ int main(int argc, char** argv) {
   // A file size limit (ulimit -f) must fail the write (exit 4, a message naming the file), not
   // kill the process and leave a temporary behind.
   std::signal(SIGXFSZ, SIG_IGN);
+  // Nor may a closed standard output (`cohpack check ... | head -1`): writes to it then fail
+  // with EPIPE. A run or sweep stops cleanly on it instead (StopSignals).
+  std::signal(SIGPIPE, SIG_IGN);
   CLI::App app{"cohpack: DEM packing of cohesive micro-sized particles"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "cohpack 0.1");
