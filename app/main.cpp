@@ -36,31 +36,20 @@ extern "C" void on_signal(int sig) {
   g_interrupt.store(true);
 }
 
-// While alive, the signals that stop a run or a sweep cleanly (a checkpoint, the outputs, exit
-// 130) raise g_interrupt: Ctrl-C, kill, a hung-up terminal, and a closed standard output (SIGPIPE:
-// `cohpack run ... | head -1` stops the run rather than letting it run on unread). A SIGHUP that
-// was ignored when cohpack started (nohup) stays ignored. The earlier dispositions come back at
-// the end: SIGPIPE is then ignored (main), so the last lines to a closed pipe fail silently.
+// From its construction to the process's exit, the signals that stop a run or a sweep cleanly (a
+// checkpoint, the outputs, exit 130) raise g_interrupt: Ctrl-C, kill, a hung-up terminal, and a
+// closed standard output (SIGPIPE: `cohpack run ... | head -1` stops the run rather than letting
+// it run on unread). A SIGHUP that was ignored when cohpack started (nohup) stays ignored. They are
+// never restored: a signal between the outputs and the exit (the sweep forwards the Ctrl-C its
+// runs got too; Slurm signals every process of a job) must not kill a finished command.
 class StopSignals {
  public:
   StopSignals() {
-    for (const int sig : kSignals) {
-      void (*const was)(int) = std::signal(sig, on_signal);
-      if (sig == SIGHUP && was == SIG_IGN) std::signal(sig, SIG_IGN);  // nohup
-      previous_.push_back(was);
-    }
+    for (const int sig : {SIGINT, SIGTERM, SIGHUP, SIGPIPE})
+      if (std::signal(sig, on_signal) == SIG_IGN && sig == SIGHUP) std::signal(sig, SIG_IGN);
   }
   StopSignals(const StopSignals&) = delete;
   StopSignals& operator=(const StopSignals&) = delete;
-  ~StopSignals() { restore(); }
-  void restore() {
-    for (std::size_t k = 0; k < previous_.size(); ++k) std::signal(kSignals[k], previous_[k]);
-    previous_.clear();
-  }
-
- private:
-  static constexpr int kSignals[] = {SIGINT, SIGTERM, SIGHUP, SIGPIPE};
-  std::vector<void (*)(int)> previous_;
 };
 
 // How a run stopped by g_interrupt was stopped, for its summary and last line.
@@ -329,10 +318,7 @@ int cmd_run(const RunRequest& req) {
   observers.add(&timeseries);
   observers.add(outputs.get());
   observers.add(&fresh);  // last: after the first frame and sample were written
-  // Before the first line printed, which may find stdout closed; kept to the end of the command:
-  // a second signal must not kill the run between its checkpoint and its outputs, and one often
-  // comes (the sweep forwards the Ctrl-C its runs got too; Slurm signals every process of a job).
-  StopSignals signals;
+  const StopSignals signals;  // before the first line printed, which may find stdout closed
   {
     char buf[256];
     std::snprintf(buf, sizeof buf,
@@ -607,7 +593,7 @@ int cmd_sweep(const SweepRequest& req) {
   opt.threads_per_job = req.threads_per_job;
   opt.report_every = req.report_every;
   opt.interrupt = &g_interrupt;
-  StopSignals signals;
+  const StopSignals signals;
   const sweep::Outcome o = sweep::run(jobs, opt, std::cout);
   std::cout << "sweep: " << o.skipped + o.finished << "/" << jobs.size() << " finished ("
             << o.finished << " now), " << o.interrupted << " interrupted, " << o.failed << " failed"
