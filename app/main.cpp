@@ -593,8 +593,24 @@ int main(int argc, char** argv) {
   CLI::App* render = app.add_subcommand("render", "render a saved .vtp frame to a PNG (headless)");
   render->add_option("frame", frame_file, "a particle frame (OUT/frames/particles_NNNNNN.vtp)")
       ->required();
-  render->add_option("--color-by", color_by, "point array to colour by (default pressure)");
-  render->add_option("--camera", camera, "iso, front or top (default iso)");
+  CLI::Option* render_color =
+      render->add_option("--color-by", color_by, "point array to colour by (default pressure)");
+  CLI::Option* render_camera =
+      render->add_option("--camera", camera, "iso, front or top (default iso)");
+  bool render_network = false;
+  std::string render_cut;
+  render
+      ->add_flag("--network", render_network,
+                 "draw the force network (from the contacts_NNNNNN.vtp beside the frame): tubes "
+                 "scaled and coloured by net_normal_force")
+      ->excludes(render_color);
+  CLI::Option* render_cut_opt =
+      render
+          ->add_option("--cut", render_cut,
+                       "cut-away view: leave out the spheres in front of the vertical plane "
+                       "AXIS=FRACTION of the box (x or y, e.g. x=0.5) and face the cut")
+          ->type_name("AXIS=FRACTION")
+          ->excludes(render_camera);
   render->add_option("--size", size, "image size WxH (default 1200x900)");
   render->add_option("-o,--out", png_out, "output PNG")->required();
 
@@ -638,7 +654,10 @@ int main(int argc, char** argv) {
     if (*analyze) return cmd_analyze(state_file, as_json, box_arg, density, out_dir);
     if (*render) {
       const auto [w, h] = viz::parse_image_size(size);
-      return viz::render_frame_command(frame_file, color_by, camera, w, h, png_out);
+      viz::FrameView view;
+      view.network = render_network;
+      if (render_cut_opt->count() > 0) view.cut = viz::parse_cut(render_cut, "--cut");
+      return viz::render_frame_command(frame_file, color_by, camera, w, h, png_out, view);
     }
   } catch (const SceneError& e) {
     std::cerr << "error: " << e.what() << "\n";

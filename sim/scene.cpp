@@ -471,13 +471,14 @@ Vec3 read_gravity(const Section& sec) {
 std::vector<std::string> read_views(const Section& sec) {
   const toml::node* n = sec.get("views");
   if (!n) return {"iso"};
-  const std::string phrase = "an array of strings, each one of \"iso\", \"front\", \"top\"";
+  const std::string phrase =
+      "an array of strings, each one of \"iso\", \"front\", \"top\", \"cut\"";
   const auto* a = n->as_array();
   if (!a) sec.fail("views", phrase);
   std::vector<std::string> views;
   for (const auto& e : *a) {
     const auto* s = e.as_string();
-    if (!s || (s->get() != "iso" && s->get() != "front" && s->get() != "top"))
+    if (!s || (s->get() != "iso" && s->get() != "front" && s->get() != "top" && s->get() != "cut"))
       sec.fail("views", phrase);
     views.push_back(s->get());
   }

@@ -336,7 +336,7 @@ TEST_CASE("scene: wrong types", "[scene]") {
                     "s.toml:25: gravity.g = [0, 0, \"down\"]: an array of 3 numbers [gx, gy, gz]");
   CHECK_THROWS_WITH(parse(kMinimal + "[output]\nviews = [\"iso\", \"side\"]\n"),
                     "s.toml:25: output.views = [\"iso\", \"side\"]: an array of strings, each one "
-                    "of \"iso\", \"front\", \"top\"");
+                    "of \"iso\", \"front\", \"top\", \"cut\"");
   CHECK_THROWS_WITH(
       parse("box = 3\n" + with("[box]\nlx = 0.006\nly = 0.006\ninitial_porosity = 0.75\n", "")),
       "s.toml:1: box = 3: a table ([box])");

@@ -36,11 +36,18 @@ class OutputObserver : public RunObserver {
                      [&](const ArrayInfo& a) { return cfg_.color_by == a.name; }))
       throw SceneError(scene.file.string(), 0, "output.color_by", cfg_.color_by,
                        "one of the particle arrays: " + particle_array_names());
-    for (const std::string& v : cfg_.views)
-      if (std::find(camera_presets().begin(), camera_presets().end(), v) == camera_presets().end())
+    // The camera views name the snapshots; "cut" adds the cut-away view of the final state.
+    for (const std::string& v : cfg_.views) {
+      if (v == "cut")
+        cut_view_ = true;
+      else if (std::find(camera_presets().begin(), camera_presets().end(), v) ==
+               camera_presets().end())
         throw SceneError(scene.file.string(), 0, "output.views", v,
-                         "each one of \"iso\", \"front\", \"top\"");
-    if (cfg_.views.empty()) cfg_.views = {"iso"};
+                         "each one of \"iso\", \"front\", \"top\", \"cut\"");
+      else
+        cameras_.push_back(v);
+    }
+    if (cameras_.empty()) cameras_ = {"iso"};
   }
 
   // The frames before the checkpoint stay in the series; later ones (and the frame written when
@@ -90,9 +97,13 @@ class OutputObserver : public RunObserver {
       write_vtp(particles, out_ / rel, cfg_.vtk_encoding);
       particles_pvd_.add(snap.time, rel);
     }
+    // The contact frame: written with contacts on, drawn as the force network at the end.
+    const bool network = cfg_.snapshots && snap.final;
+    vtkSmartPointer<vtkPolyData> contact_frame;
+    if (cfg_.contacts || network) contact_frame = contacts_polydata(state, contacts, snap.time);
     if (cfg_.contacts) {
       const std::string rel = "frames/" + numbered("contacts", snap.frame) + ".vtp";
-      write_vtp(contacts_polydata(state, contacts, snap.time), out_ / rel, cfg_.vtk_encoding);
+      write_vtp(contact_frame, out_ / rel, cfg_.vtk_encoding);
       contacts_pvd_.add(snap.time, rel);
     }
 
@@ -109,11 +120,24 @@ class OutputObserver : public RunObserver {
         o.color_by = cfg_.color_by;
         o.width = cfg_.image_width;
         o.height = cfg_.image_height;
-        for (std::size_t k = 0; k < cfg_.views.size(); ++k) {
-          o.camera = cfg_.views[k];
-          const std::string name = stem + (k == 0 ? "" : "_" + cfg_.views[k]) + ".png";
+        for (std::size_t k = 0; k < cameras_.size(); ++k) {
+          o.camera = cameras_[k];
+          const std::string name = stem + (k == 0 ? "" : "_" + cameras_[k]) + ".png";
           render_particles(particles, snap.box, o, out_ / "renders" / name);
         }
+      }
+    }
+    if (network) {
+      RenderOptions o;
+      o.width = cfg_.image_width;
+      o.height = cfg_.image_height;
+      o.camera = cameras_.front();
+      render_force_network(particles, contact_frame, snap.box, o,
+                           out_ / "renders" / "force_network.png");
+      if (cut_view_) {
+        o.color_by = cfg_.color_by;
+        o.cut = CutPlane{CutAxis::X, 0.5};
+        render_particles(particles, snap.box, o, out_ / "renders" / "cut.png");
       }
     }
 
@@ -129,7 +153,7 @@ class OutputObserver : public RunObserver {
     if (series) {
       ensure_directory(out_ / "frames");
       write_vtp(box_polydata(snap.box), out_ / "box.vtp", cfg_.vtk_encoding);
-      const double tube = 0.2 * snap.state->mean_radius();
+      const double tube = 0.4 * snap.state->mean_radius();  // the largest force's tube
       if (cfg_.frames)
         write_file_atomic(
             out_ / "open_in_paraview.py",
@@ -140,6 +164,8 @@ class OutputObserver : public RunObserver {
   }
 
   OutputConfig cfg_;
+  std::vector<std::string> cameras_;  // the camera presets of cfg_.views, in order
+  bool cut_view_ = false;             // cfg_.views holds "cut"
   std::optional<analysis::Analysis> final_;
   std::string run_name_;
   std::filesystem::path out_;

@@ -14,7 +14,10 @@ std::string paraview_script(const std::string& run_name, const std::string& colo
 #   xvfb-run -a pvpython open_in_paraview.py --screenshot shot.png   (no X server)
 # Particles: Point Gaussian representation with the sphere shader, scaled by the point array
 # 'radius' (spheres at true radius), coloured by '@COLOR@'. Force network: line cells between
-# touching centres (contacts.pvd) drawn as tubes coloured by 'normal_force'.
+# touching centres (contacts.pvd) drawn as tubes whose radius grows with |net_normal_force| (the
+# load a contact carries: compression > 0, tension < 0), coloured by it: blue (tension) - grey
+# (0) - red (compression), each side over its own range, when both signs occur; a log scale
+# when the forces are all compressive and span over two decades.
 # Every file is checked as it is loaded (ParaView's readers only print their errors): a frame
 # listed in a .pvd that is missing or does not load, or a particle frame with no particles,
 # stops the script with a message naming the file (pvpython: exit code 1).
@@ -28,7 +31,8 @@ from paraview.simple import *
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 COLOR_BY = '@COLOR@'
-TUBE_RADIUS = @TUBE@  # [m]
+TUBE_RADIUS_MIN = @TUBE_MIN@  # [m], a contact without load
+TUBE_RADIUS_MAX = @TUBE_MAX@  # [m], the largest |net_normal_force| of the frame
 SHOW_FORCE_NETWORK = @CONTACTS@
 PARTICLE_OPACITY = 1.0  # lower it to see the force network inside the bed
 SCREENSHOT_SIZE = [1600, 1200]  # [px]
@@ -208,18 +212,49 @@ if os.path.exists(box_file):
     bd.AmbientColor = [0.2, 0.2, 0.2]
     bd.DiffuseColor = [0.2, 0.2, 0.2]
 
+def color_force_network(source):
+    # The colours of net_normal_force at the shown (last) time step.
+    times = time_steps(source)
+    if times:
+        source.UpdatePipeline(times[-1])
+    lo, hi = source.CellData['net_normal_force'].GetRange()
+    lut = GetColorTransferFunction('net_normal_force')
+    lut.AutomaticRescaleRangeMode = 'Never'
+    if lo < 0 < hi:  # tension and compression: diverging, each side over its own range
+        lut.ColorSpace = 'Diverging'
+        lut.RGBPoints = [lo, 0.2298, 0.2987, 0.7537, 0.0, 0.8654, 0.8654, 0.8654,
+                         hi, 0.7057, 0.0156, 0.1502]
+    elif lo > 0 and hi > 100 * lo:  # compression over decades: a log scale
+        lut.ApplyPreset('Inferno (matplotlib)', True)
+        lut.RescaleTransferFunction(lo, hi)
+        lut.MapControlPointsToLogSpace()
+        lut.UseLogScale = 1
+    else:
+        lut.ApplyPreset('Inferno (matplotlib)', True)
+        lut.RescaleTransferFunction(min(lo, hi), max(hi, lo + 1e-30))
+
+
 contacts_file = os.path.join(HERE, 'contacts.pvd')
 if SHOW_FORCE_NETWORK and os.path.exists(contacts_file):
-    contacts = load_series('contacts', contacts_file, 'CELLS', 'normal_force', False)
-    tubes = Tube(registrationName='force network', Input=contacts)
-    tubes.Radius = TUBE_RADIUS
-    tubes.NumberofSides = 8
+    contacts = load_series('contacts', contacts_file, 'CELLS', 'net_normal_force', False)
+    # The tube radius follows |net_normal_force| (a point array: the Tube filter reads points).
+    load = Calculator(registrationName='load magnitude', Input=contacts)
+    load.AttributeType = 'Cell Data'
+    load.ResultArrayName = 'load_magnitude'
+    load.Function = 'abs(net_normal_force)'
+    ends = CellDatatoPointData(registrationName='load at the ends', Input=load)
+    ends.PassCellData = 1
+    tubes = Tube(registrationName='force network', Input=ends)
+    tubes.Scalars = ['POINTS', 'load_magnitude']
+    tubes.VaryRadius = 'By Scalar'  # Radius at the smallest |f|, Radius x RadiusFactor at the largest
+    tubes.Radius = TUBE_RADIUS_MIN
+    tubes.RadiusFactor = TUBE_RADIUS_MAX / TUBE_RADIUS_MIN
+    tubes.NumberofSides = 10
     td = Show(tubes, view)
-    ColorBy(td, ('CELLS', 'normal_force'))
-    GetColorTransferFunction('normal_force').ApplyPreset('Inferno (matplotlib)', True)
-    td.RescaleTransferFunctionToDataRange(False, True)
+    ColorBy(td, ('CELLS', 'net_normal_force'))
+    color_force_network(contacts)
     td.SetScalarBarVisibility(view, True)
-    label_bar('normal_force', 'normal_force [N]', 'Upper Left Corner')
+    label_bar('net_normal_force', 'net_normal_force [N]', 'Upper Left Corner')
 show_last_time_step(particles)
 
 view.CameraPosition = [1.0, -1.6, 0.9]
@@ -247,7 +282,8 @@ elif not IN_GUI:
           color_by +
               (array_unit(color_by).empty() ? std::string() : " [" + array_unit(color_by) + "]"));
   replace("@COLOR@", color_by);
-  replace("@TUBE@", format_double(tube_radius));
+  replace("@TUBE_MIN@", format_double(0.1 * tube_radius));
+  replace("@TUBE_MAX@", format_double(tube_radius));
   replace("@CONTACTS@", contacts ? "True" : "False");
   return s;
 }

@@ -9,7 +9,10 @@
 
 #include <vtkActor.h>
 #include <vtkCamera.h>
+#include <vtkCellArray.h>
+#include <vtkCellData.h>
 #include <vtkColorTransferFunction.h>
+#include <vtkCylinderSource.h>
 #include <vtkDataArray.h>
 #include <vtkDoubleArray.h>
 #include <vtkFieldData.h>
@@ -21,6 +24,7 @@
 #include <vtkNew.h>
 #include <vtkOutlineSource.h>
 #include <vtkPointData.h>
+#include <vtkPoints.h>
 #include <vtkPolyData.h>
 #include <vtkPolyDataMapper.h>
 #include <vtkProperty.h>
@@ -160,22 +164,29 @@ bool is_integer_array(vtkDataArray* a) {
   return t != VTK_FLOAT && t != VTK_DOUBLE;
 }
 
+void set3(double* v, double x, double y, double z) {
+  v[0] = x;
+  v[1] = y;
+  v[2] = z;
+}
+
 // Camera direction (from the focal point towards the camera) and view-up of a preset.
 void preset(const std::string& name, double dir[3], double up[3]) {
-  const auto set = [](double* v, double x, double y, double z) {
-    v[0] = x;
-    v[1] = y;
-    v[2] = z;
-  };
-  set(up, 0, 0, 1);
+  set3(up, 0, 0, 1);
   if (name == "front") {
-    set(dir, 0, -1, 0);
+    set3(dir, 0, -1, 0);
   } else if (name == "top") {
-    set(dir, 0, 0, 1);
-    set(up, 0, 1, 0);
+    set3(dir, 0, 0, 1);
+    set3(up, 0, 1, 0);
   } else {  // iso
-    set(dir, 1.0, -1.6, 0.9);
+    set3(dir, 1.0, -1.6, 0.9);
   }
+}
+
+void require_camera(const RenderOptions& o) {
+  if (!o.cut && std::find(camera_presets().begin(), camera_presets().end(), o.camera) ==
+                    camera_presets().end())
+    throw InputError("unknown camera '" + o.camera + "' (expected iso, front or top)");
 }
 
 // Zoom and centre the camera so that the corners of `bounds` fill `fill` of the viewport (of
@@ -205,24 +216,281 @@ void fit_camera(vtkRenderer* ren, const double bounds[6], double aspect, double 
   }
 }
 
+// ---- the cut-away ---------------------------------------------------------------------------
+
+double cut_position(const Box& box, const CutPlane& cut) {
+  return cut.fraction * (cut.axis == CutAxis::X ? box.lx : box.ly);
+}
+
+// Whether a centre lies in front of the cut (on the side the camera looks from). A centre on
+// the plane (to round-off) stays.
+bool in_front(const double x[3], const Box& box, const CutPlane& cut) {
+  const double c = cut_position(box, cut);
+  const double tol = 1e-9 * std::max(box.lx, box.ly);
+  return cut.axis == CutAxis::X ? x[0] > c + tol : x[1] < c - tol;
+}
+
+// The part of the box behind the cut: the camera frames it.
+void kept_bounds(const Box& box, const CutPlane& cut, double top, double b[6]) {
+  const double c = cut_position(box, cut);
+  b[0] = 0;
+  b[1] = cut.axis == CutAxis::X ? c : box.lx;
+  b[2] = cut.axis == CutAxis::Y ? c : 0;
+  b[3] = box.ly;
+  b[4] = 0;
+  b[5] = top;
+}
+
+// The particles whose centre is not in front of the cut, with every point array and the
+// field data.
+vtkSmartPointer<vtkPolyData> behind_cut(vtkPolyData* particles, const Box& box,
+                                        const CutPlane& cut) {
+  const vtkIdType n = particles->GetNumberOfPoints();
+  vtkNew<vtkPoints> points;
+  points->SetDataTypeToDouble();
+  auto out = vtkSmartPointer<vtkPolyData>::New();
+  out->GetPointData()->CopyAllocate(particles->GetPointData(), n);
+  for (vtkIdType i = 0; i < n; ++i) {
+    double x[3];
+    particles->GetPoint(i, x);
+    if (in_front(x, box, cut)) continue;
+    out->GetPointData()->CopyData(particles->GetPointData(), i, points->InsertNextPoint(x));
+  }
+  out->SetPoints(points);
+  out->GetFieldData()->ShallowCopy(particles->GetFieldData());
+  return out;
+}
+
+// Looking at the cut face from the removed side, a little from the side and above (about 11
+// degrees each), so the face fills the picture with the floor and side-wall layers along its
+// edges, and the bed behind it still reads as a solid.
+void cut_camera(const CutPlane& cut, double dir[3], double up[3]) {
+  set3(up, 0, 0, 1);
+  if (cut.axis == CutAxis::X)
+    set3(dir, 1.0, -0.2, 0.2);
+  else
+    set3(dir, 0.2, -1.0, 0.2);
+}
+
+std::string cut_caption(const Box& box, const CutPlane& cut) {
+  char buf[96];
+  std::snprintf(buf, sizeof buf, "cut at %c = %.3g %s (%.3g mm)",
+                cut.axis == CutAxis::X ? 'x' : 'y', cut.fraction,
+                cut.axis == CutAxis::X ? "lx" : "ly", cut_position(box, cut) * 1e3);
+  return buf;
+}
+
+// ---- the picture's parts ----------------------------------------------------------------------
+
+// The image being built: the 3D scene on the left, the colour-bar strip on the right.
+struct Picture {
+  OffscreenContext ctx;
+  vtkNew<vtkRenderer> scene, strip;
+  double font_scale;
+  int width, height;
+
+  Picture(int w, int h)
+      : ctx(w, h), font_scale(std::clamp(h / 900.0, 0.5, 3.0)), width(w), height(h) {
+    scene->SetViewport(0, 0, kSceneWidth, 1);
+    scene->SetBackground(1, 1, 1);
+    ctx.window()->AddRenderer(scene);
+    strip->SetViewport(kSceneWidth, 0, 1, 1);
+    strip->SetBackground(1, 1, 1);
+    ctx.window()->AddRenderer(strip);
+  }
+  vtkSmartPointer<vtkImageData> capture() {
+    vtkSmartPointer<vtkImageData> image = ctx.capture();
+    ctx.window()->RemoveRenderer(strip);
+    ctx.window()->RemoveRenderer(scene);
+    return image;
+  }
+};
+
+void style_text(vtkTextProperty* tp) {
+  tp->SetColor(0.1, 0.1, 0.1);
+  tp->SetFontFamilyToArial();
+  tp->BoldOff();
+  tp->ItalicOff();
+  tp->ShadowOff();
+}
+
+// Spheres at true radius: a unit sphere scaled by the radius array, coloured through `colours`
+// by the point array `array` (nullptr: the actor's own colour).
+vtkSmartPointer<vtkActor> sphere_actor(vtkPolyData* particles, vtkScalarsToColors* colours,
+                                       const char* array) {
+  const vtkIdType n = particles->GetNumberOfPoints();
+  vtkNew<vtkSphereSource> sphere;
+  sphere->SetRadius(1.0);
+  const int res = n <= 2000 ? 20 : n <= 20000 ? 14 : 8;
+  sphere->SetThetaResolution(res);
+  sphere->SetPhiResolution(res * 2 / 3 + 2);
+  vtkNew<vtkGlyph3DMapper> glyphs;
+  glyphs->SetInputData(particles);
+  glyphs->SetSourceConnection(sphere->GetOutputPort());
+  glyphs->SetScaleArray("radius");
+  glyphs->SetScaleModeToScaleByMagnitude();
+  glyphs->SetScaleFactor(1.0);
+  glyphs->ScalingOn();
+  glyphs->OrientOff();
+  if (colours && array) {
+    glyphs->SetLookupTable(colours);
+    glyphs->SetScalarModeToUsePointFieldData();
+    glyphs->SelectColorArray(array);
+    glyphs->SetColorModeToMapScalars();
+    glyphs->ScalarVisibilityOn();
+    glyphs->UseLookupTableScalarRangeOn();
+  } else {
+    glyphs->ScalarVisibilityOff();
+  }
+  auto actor = vtkSmartPointer<vtkActor>::New();
+  actor->SetMapper(glyphs);
+  actor->GetProperty()->SetAmbient(0.15);
+  actor->GetProperty()->SetDiffuse(0.85);
+  actor->GetProperty()->SetSpecular(0.15);
+  actor->GetProperty()->SetSpecularPower(30);
+  return actor;
+}
+
+void add_outline(vtkRenderer* ren, const double bounds[6]) {
+  vtkNew<vtkOutlineSource> outline;
+  outline->SetBounds(bounds[0], bounds[1], bounds[2], bounds[3], bounds[4], bounds[5]);
+  vtkNew<vtkPolyDataMapper> mapper;
+  mapper->SetInputConnection(outline->GetOutputPort());
+  vtkNew<vtkActor> actor;
+  actor->SetMapper(mapper);
+  actor->GetProperty()->SetColor(0.15, 0.15, 0.15);
+  actor->GetProperty()->SetLineWidth(2.0);
+  ren->AddActor(actor);
+}
+
+// The colour bar in the strip on the right: the bar and its labels (at `labels`' values, with
+// its format; `bar_colours` spans value - labels.reference), and the title written upwards
+// beside it.
+void add_colour_bar(Picture& pic, vtkScalarsToColors* bar_colours, const ColourBarLabels& labels,
+                    const std::string& title) {
+  vtkNew<vtkScalarBarActor> bar;
+  bar->SetLookupTable(bar_colours);
+  vtkNew<vtkDoubleArray> at;
+  for (double v : labels.values) at->InsertNextValue(v - labels.reference);
+  bar->SetUseCustomLabels(true);
+  bar->SetCustomLabels(at);
+  bar->SetLabelFormat(labels.format.empty() ? "%.3g" : labels.format.c_str());
+  bar->SetOrientationToVertical();
+  bar->GetPositionCoordinate()->SetCoordinateSystemToNormalizedViewport();
+  bar->GetPositionCoordinate()->SetValue(0.22, 0.1);
+  bar->SetWidth(0.7);
+  bar->SetHeight(0.8);
+  bar->SetBarRatio(0.22);
+  bar->UnconstrainedFontSizeOn();
+  bar->GetLabelTextProperty()->SetFontSize(int(18 * pic.font_scale));
+  pic.strip->AddViewProp(bar);
+  vtkNew<vtkTextActor> bar_title;
+  bar_title->SetInput(title.c_str());
+  bar_title->GetTextProperty()->SetFontSize(int(21 * pic.font_scale));
+  bar_title->GetTextProperty()->SetJustificationToCentered();
+  bar_title->GetTextProperty()->SetVerticalJustificationToCentered();
+  bar_title->GetTextProperty()->SetOrientation(90);
+  bar_title->GetPositionCoordinate()->SetCoordinateSystemToNormalizedViewport();
+  bar_title->GetPositionCoordinate()->SetValue(0.14, 0.5);
+  pic.strip->AddViewProp(bar_title);
+  style_text(bar->GetLabelTextProperty());
+  style_text(bar_title->GetTextProperty());
+}
+
+void add_caption(Picture& pic, const std::string& caption) {
+  vtkNew<vtkTextActor> text;
+  text->SetInput(caption.c_str());
+  text->GetTextProperty()->SetFontSize(int(22 * pic.font_scale));
+  style_text(text->GetTextProperty());
+  text->GetTextProperty()->SetBackgroundColor(1, 1, 1);
+  text->GetTextProperty()->SetBackgroundOpacity(0.85);
+  text->GetPositionCoordinate()->SetCoordinateSystemToNormalizedViewport();
+  if (caption.find('\n') == std::string::npos) {
+    text->GetPositionCoordinate()->SetValue(0.03, 0.95);
+  } else {  // hanging from the top, however many lines
+    text->GetTextProperty()->SetVerticalJustificationToTop();
+    text->GetPositionCoordinate()->SetValue(0.03, 0.985);
+  }
+  pic.scene->AddViewProp(text);
+}
+
+// "t = ... s    N = ...": the frame's time and particle count.
+std::string time_caption(vtkPolyData* particles) {
+  double t = 0;
+  if (vtkDataArray* ta = particles->GetFieldData()->GetArray("TimeValue")) t = ta->GetTuple1(0);
+  char buf[128];
+  std::snprintf(buf, sizeof buf, "t = %.4g s    N = %lld", t,
+                static_cast<long long>(particles->GetNumberOfPoints()));
+  return buf;
+}
+
+// The height the particles reach (a settled bed fills only the bottom of a tall box); the box
+// height when there are none.
+double bed_top(vtkPolyData* particles, const Box& box) {
+  double top = 0;
+  vtkDataArray* radius = particles->GetPointData()->GetArray("radius");
+  for (vtkIdType i = 0; i < particles->GetNumberOfPoints(); ++i) {
+    double x[3];
+    particles->GetPoint(i, x);
+    top = std::max(top, x[2] + (radius ? radius->GetTuple1(i) : 0.0));
+  }
+  return top > 0 && top <= box.lz ? top : box.lz;
+}
+
+// Aim the camera along dir (focal point towards camera) at `bounds` and fit them, leaving room
+// on the right for the colour bar.
+void place_camera(Picture& pic, const double bounds[6], const double dir[3], const double up[3],
+                  bool parallel) {
+  vtkCamera* cam = pic.scene->GetActiveCamera();
+  const double c[3] = {0.5 * (bounds[0] + bounds[1]), 0.5 * (bounds[2] + bounds[3]),
+                       0.5 * (bounds[4] + bounds[5])};
+  cam->SetFocalPoint(c);
+  cam->SetPosition(c[0] + dir[0], c[1] + dir[1], c[2] + dir[2]);
+  cam->SetViewUp(up);
+  cam->SetViewAngle(20);
+  cam->SetParallelProjection(parallel);
+  pic.scene->ResetCamera(bounds);
+  fit_camera(pic.scene, bounds, kSceneWidth * pic.width / double(pic.height), 0.88);
+  pic.scene->ResetCameraClippingRange(bounds);
+}
+
+// The camera of options: the cut's, or a preset over the box footprint up to `top`.
+void place_camera(Picture& pic, const RenderOptions& o, const Box& box, double top) {
+  double bounds[6] = {0, box.lx, 0, box.ly, 0, top};
+  double dir[3], up[3];
+  if (o.cut) {
+    kept_bounds(box, *o.cut, top, bounds);
+    cut_camera(*o.cut, dir, up);
+  } else {
+    preset(o.camera, dir, up);
+  }
+  // front and top: orthographic, like a drawing
+  place_camera(pic, bounds, dir, up, !o.cut && o.camera != "iso");
+}
+
+void add_box_outline(Picture& pic, const RenderOptions& o, const Box& box) {
+  double bounds[6] = {0, box.lx, 0, box.ly, 0, box.lz};
+  if (o.cut) kept_bounds(box, *o.cut, box.lz, bounds);
+  add_outline(pic.scene, bounds);
+}
+
 }  // namespace
 
-vtkSmartPointer<vtkImageData> render_particles_image(vtkPolyData* particles, const Box& box,
+vtkSmartPointer<vtkImageData> render_particles_image(vtkPolyData* frame, const Box& box,
                                                      const RenderOptions& o) {
-  vtkDataArray* array = particles->GetPointData()->GetArray(o.color_by.c_str());
+  vtkDataArray* array = frame->GetPointData()->GetArray(o.color_by.c_str());
   if (!array) {
     std::string names;
-    for (int k = 0; k < particles->GetPointData()->GetNumberOfArrays(); ++k)
-      if (const char* n = particles->GetPointData()->GetArrayName(k))
+    for (int k = 0; k < frame->GetPointData()->GetNumberOfArrays(); ++k)
+      if (const char* n = frame->GetPointData()->GetArrayName(k))
         names += (names.empty() ? "" : ", ") + std::string(n);
     throw InputError("no point array '" + o.color_by + "' to colour by (arrays: " + names + ")");
   }
-  if (std::find(camera_presets().begin(), camera_presets().end(), o.camera) ==
-      camera_presets().end())
-    throw InputError("unknown camera '" + o.camera + "' (expected iso, front or top)");
-  const vtkIdType n = particles->GetNumberOfPoints();
+  require_camera(o);
+  const vtkIdType n = frame->GetNumberOfPoints();
 
-  // Colour range: the array's range in this frame (magnitude for vectors).
+  // Colour range: the array's range in this frame (magnitude for vectors); with a cut, the
+  // whole frame's too, so that its colours read as those of the uncut views.
   double range[2] = {0, 1};
   if (n > 0) array->GetRange(range, array->GetNumberOfComponents() > 1 ? -1 : 0);
   const double data_range[2] = {range[0], range[1]};
@@ -241,54 +509,14 @@ vtkSmartPointer<vtkImageData> render_particles_image(vtkPolyData* particles, con
   }
   vtkSmartPointer<vtkLookupTable> lut = make_lut(range[0], range[1], diverging);
 
-  OffscreenContext ctx(o.width, o.height);
-  vtkNew<vtkRenderer> ren;
-  ren->SetViewport(0, 0, kSceneWidth, 1);
-  ren->SetBackground(1, 1, 1);
-  ctx.window()->AddRenderer(ren);
+  const vtkSmartPointer<vtkPolyData> particles =
+      o.cut ? behind_cut(frame, box, *o.cut) : vtkSmartPointer<vtkPolyData>(frame);
+  Picture pic(o.width, o.height);
+  pic.scene->AddActor(sphere_actor(particles, lut, o.color_by.c_str()));
+  add_box_outline(pic, o, box);
 
-  // Spheres at true radius: a unit sphere scaled by the radius array.
-  vtkNew<vtkSphereSource> sphere;
-  sphere->SetRadius(1.0);
-  const int res = n <= 2000 ? 20 : n <= 20000 ? 14 : 8;
-  sphere->SetThetaResolution(res);
-  sphere->SetPhiResolution(res * 2 / 3 + 2);
-  vtkNew<vtkGlyph3DMapper> glyphs;
-  glyphs->SetInputData(particles);
-  glyphs->SetSourceConnection(sphere->GetOutputPort());
-  glyphs->SetScaleArray("radius");
-  glyphs->SetScaleModeToScaleByMagnitude();
-  glyphs->SetScaleFactor(1.0);
-  glyphs->ScalingOn();
-  glyphs->OrientOff();
-  glyphs->SetLookupTable(lut);
-  glyphs->SetScalarModeToUsePointFieldData();
-  glyphs->SelectColorArray(o.color_by.c_str());
-  glyphs->SetColorModeToMapScalars();
-  glyphs->ScalarVisibilityOn();
-  glyphs->UseLookupTableScalarRangeOn();
-  vtkNew<vtkActor> spheres;
-  spheres->SetMapper(glyphs);
-  spheres->GetProperty()->SetAmbient(0.15);
-  spheres->GetProperty()->SetDiffuse(0.85);
-  spheres->GetProperty()->SetSpecular(0.15);
-  spheres->GetProperty()->SetSpecularPower(30);
-  ren->AddActor(spheres);
-
-  // Box outline.
-  vtkNew<vtkOutlineSource> outline;
-  outline->SetBounds(0, box.lx, 0, box.ly, 0, box.lz);
-  vtkNew<vtkPolyDataMapper> outline_mapper;
-  outline_mapper->SetInputConnection(outline->GetOutputPort());
-  vtkNew<vtkActor> outline_actor;
-  outline_actor->SetMapper(outline_mapper);
-  outline_actor->GetProperty()->SetColor(0.15, 0.15, 0.15);
-  outline_actor->GetProperty()->SetLineWidth(2.0);
-  ren->AddActor(outline_actor);
-
-  // Scalar bar with the array name and unit, in a strip on the right: the bar and its labels,
-  // and the title written upwards beside it.
-  const double font_scale = std::clamp(o.height / 900.0, 0.5, 3.0);
+  // Scalar bar with the array name and unit; for offsets the bar's own table spans value -
+  // reference (the colours are the same).
   const std::string unit = array_unit(o.color_by);
   const ColourBarLabels labels =
       n == 0      ? ColourBarLabels{}
@@ -297,102 +525,294 @@ vtkSmartPointer<vtkImageData> render_particles_image(vtkPolyData* particles, con
   const std::string title = o.color_by + (unit.empty() ? "" : " [" + unit + "]") +
                             (array->GetNumberOfComponents() > 1 ? " (magnitude)" : "") +
                             (labels.title_note.empty() ? "" : "\n(" + labels.title_note + ")");
-  vtkNew<vtkRenderer> strip;
-  strip->SetViewport(kSceneWidth, 0, 1, 1);
-  strip->SetBackground(1, 1, 1);
-  ctx.window()->AddRenderer(strip);
-  vtkNew<vtkScalarBarActor> bar;
-  // The labels at colour_bar_labels' values, with its format; for offsets the bar's own table
-  // spans value - reference (the colours are the same).
-  const vtkSmartPointer<vtkLookupTable> bar_lut =
-      make_lut(range[0] - labels.reference, range[1] - labels.reference, diverging);
-  bar->SetLookupTable(bar_lut);
-  vtkNew<vtkDoubleArray> at;
-  for (double v : labels.values) at->InsertNextValue(v - labels.reference);
-  bar->SetUseCustomLabels(true);
-  bar->SetCustomLabels(at);
-  bar->SetLabelFormat(labels.format.empty() ? "%.3g" : labels.format.c_str());
-  bar->SetOrientationToVertical();
-  bar->GetPositionCoordinate()->SetCoordinateSystemToNormalizedViewport();
-  bar->GetPositionCoordinate()->SetValue(0.22, 0.1);
-  bar->SetWidth(0.7);
-  bar->SetHeight(0.8);
-  bar->SetBarRatio(0.22);
-  bar->UnconstrainedFontSizeOn();
-  bar->GetLabelTextProperty()->SetFontSize(int(18 * font_scale));
-  strip->AddViewProp(bar);
-  vtkNew<vtkTextActor> bar_title;
-  bar_title->SetInput(title.c_str());
-  bar_title->GetTextProperty()->SetFontSize(int(21 * font_scale));
-  bar_title->GetTextProperty()->SetJustificationToCentered();
-  bar_title->GetTextProperty()->SetVerticalJustificationToCentered();
-  bar_title->GetTextProperty()->SetOrientation(90);
-  bar_title->GetPositionCoordinate()->SetCoordinateSystemToNormalizedViewport();
-  bar_title->GetPositionCoordinate()->SetValue(0.14, 0.5);
-  strip->AddViewProp(bar_title);
-  for (vtkTextProperty* tp : {bar->GetLabelTextProperty(), bar_title->GetTextProperty()}) {
-    tp->SetColor(0.1, 0.1, 0.1);
-    tp->SetFontFamilyToArial();
-    tp->BoldOff();
-    tp->ItalicOff();
-    tp->ShadowOff();
-  }
+  add_colour_bar(pic, make_lut(range[0] - labels.reference, range[1] - labels.reference, diverging),
+                 labels, title);
 
-  // Caption: time and particle count.
   std::string caption = o.caption;
   if (caption.empty()) {
-    double t = 0;
-    if (vtkDataArray* ta = particles->GetFieldData()->GetArray("TimeValue")) t = ta->GetTuple1(0);
-    char buf[128];
-    std::snprintf(buf, sizeof buf, "t = %.4g s    N = %lld", t, static_cast<long long>(n));
-    caption = buf;
+    caption = time_caption(frame);
+    if (o.cut)
+      caption += "\n" + cut_caption(box, *o.cut) + ": " +
+                 std::to_string(particles->GetNumberOfPoints()) + " behind it shown";
   }
-  vtkNew<vtkTextActor> text;
-  text->SetInput(caption.c_str());
-  text->GetTextProperty()->SetFontSize(int(22 * font_scale));
-  text->GetTextProperty()->SetColor(0.1, 0.1, 0.1);
-  text->GetTextProperty()->SetFontFamilyToArial();
-  text->GetTextProperty()->SetBackgroundColor(1, 1, 1);
-  text->GetTextProperty()->SetBackgroundOpacity(0.85);
-  text->GetPositionCoordinate()->SetCoordinateSystemToNormalizedViewport();
-  text->GetPositionCoordinate()->SetValue(0.03, 0.95);
-  ren->AddViewProp(text);
-
-  // Camera: fit the box footprint and the height the particles reach (a settled bed fills only
-  // the bottom of a tall box), leaving room on the right for the scalar bar.
-  double top = 0;
-  for (vtkIdType i = 0; i < n; ++i) {
-    double x[3];
-    particles->GetPoint(i, x);
-    const double r = particles->GetPointData()->GetArray("radius")
-                         ? particles->GetPointData()->GetArray("radius")->GetTuple1(i)
-                         : 0.0;
-    top = std::max(top, x[2] + r);
-  }
-  if (!(top > 0) || top > box.lz) top = box.lz;
-  const double bounds[6] = {0, box.lx, 0, box.ly, 0, top};
-  double dir[3], up[3];
-  preset(o.camera, dir, up);
-  vtkCamera* cam = ren->GetActiveCamera();
-  const double c[3] = {0.5 * box.lx, 0.5 * box.ly, 0.5 * top};
-  cam->SetFocalPoint(c);
-  cam->SetPosition(c[0] + dir[0], c[1] + dir[1], c[2] + dir[2]);
-  cam->SetViewUp(up);
-  cam->SetViewAngle(20);
-  cam->SetParallelProjection(o.camera != "iso");  // front and top: orthographic, like a drawing
-  ren->ResetCamera(bounds);
-  fit_camera(ren, bounds, kSceneWidth * o.width / double(o.height), 0.88);
-  ren->ResetCameraClippingRange(bounds);
-
-  vtkSmartPointer<vtkImageData> image = ctx.capture();
-  ctx.window()->RemoveRenderer(strip);
-  ctx.window()->RemoveRenderer(ren);
-  return image;
+  add_caption(pic, caption);
+  place_camera(pic, o, box, bed_top(frame, box));
+  return pic.capture();
 }
 
 void render_particles(vtkPolyData* particles, const Box& box, const RenderOptions& o,
                       const std::filesystem::path& png) {
   write_png(render_particles_image(particles, box, o), png);
+}
+
+// ---- the force network ------------------------------------------------------------------------
+
+namespace {
+
+struct PairContact {
+  std::array<double, 3> a, b;  // the two centres
+  double f;                    // net normal force [N]
+};
+
+// How the contacts are drawn: each sign of force against its own scale. A contact is strong
+// when |f| exceeds the mean |f| of its sign (for compression the strong network of
+// analysis::force_network_split); the colours and tube radii saturate at `cap`, the 99th
+// percentile of |f| of its sign, so that a few extreme contacts do not wash out the others.
+struct NetworkScale {
+  analysis::ForceNetworkSplit split;
+  double mean_tension = 0;                      // <|f|> over f < 0 [N]
+  double compression_cap = 0, tension_cap = 0;  // [N], >= 0
+
+  bool strong(double f) const {
+    return f > 0 ? split.compressive > 0 && f > split.mean_compressive : f < 0 && -f > mean_tension;
+  }
+  // The radius of a strong contact's tube in mean particle radii: from 0.1 at the mean of its
+  // sign to 0.4 (compression) or 0.3 (tension) at the cap.
+  double tube_radius(double f) const {
+    const double mean = f > 0 ? split.mean_compressive : mean_tension;
+    const double cap = f > 0 ? compression_cap : tension_cap;
+    const double u = cap > mean ? std::clamp((std::abs(f) - mean) / (cap - mean), 0.0, 1.0) : 1.0;
+    return 0.1 + (f > 0 ? 0.3 : 0.2) * u;
+  }
+};
+
+double percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0;
+  const std::size_t k = std::min(v.size() - 1, std::size_t(q * double(v.size())));
+  std::nth_element(v.begin(), v.begin() + std::ptrdiff_t(k), v.end());
+  return v[k];
+}
+
+NetworkScale network_scale(const std::vector<double>& forces) {
+  NetworkScale s;
+  s.split = analysis::force_network_split(forces);
+  std::vector<double> compression, tension;
+  for (double f : forces)
+    if (f > 0)
+      compression.push_back(f);
+    else if (f < 0)
+      tension.push_back(-f);
+  for (double t : tension) s.mean_tension += t / double(tension.size());
+  s.compression_cap = percentile(compression, 0.99);
+  s.tension_cap = percentile(tension, 0.99);
+  return s;
+}
+
+// The diverging map with each side over its own range: -tension_cap blue, 0 light grey,
+// +compression_cap red, clamped beyond. A side without contacts is left out.
+vtkSmartPointer<vtkColorTransferFunction> network_colours(double tension_cap,
+                                                          double compression_cap) {
+  auto ctf = vtkSmartPointer<vtkColorTransferFunction>::New();
+  ctf->SetColorSpaceToRGB();
+  ctf->ClampingOn();
+  constexpr int kSide = 16;
+  for (int k = 0; k <= 2 * kSide; ++k) {
+    const double s = k / (2.0 * kSide);  // position on the map
+    if ((k < kSide && !(tension_cap > 0)) || (k > kSide && !(compression_cap > 0))) continue;
+    const double v = k < kSide ? -tension_cap * (1 - 2 * s) : compression_cap * (2 * s - 1);
+    double rgb[3];
+    diverging_rgb(s, rgb);
+    ctf->AddRGBPoint(v, rgb[0], rgb[1], rgb[2]);
+  }
+  return ctf;
+}
+
+// A cylinder of length 1 and radius 0.5 along x, centred on the origin: the glyph of a contact.
+vtkSmartPointer<vtkPolyData> unit_tube() {
+  vtkNew<vtkCylinderSource> cyl;  // along y
+  cyl->SetHeight(1.0);
+  cyl->SetRadius(0.5);
+  cyl->SetResolution(16);
+  cyl->CappingOn();
+  cyl->Update();
+  auto pd = vtkSmartPointer<vtkPolyData>::New();
+  pd->DeepCopy(cyl->GetOutput());
+  // (x, y, z) -> (y, -x, z): a rotation taking the y axis onto x, for points and normals.
+  vtkPoints* pts = pd->GetPoints();
+  for (vtkIdType i = 0; i < pts->GetNumberOfPoints(); ++i) {
+    double p[3];
+    pts->GetPoint(i, p);
+    pts->SetPoint(i, p[1], -p[0], p[2]);
+  }
+  if (vtkDataArray* nrm = pd->GetPointData()->GetNormals())
+    for (vtkIdType i = 0; i < nrm->GetNumberOfTuples(); ++i) {
+      double v[3];
+      nrm->GetTuple(i, v);
+      nrm->SetTuple3(i, v[1], -v[0], v[2]);
+    }
+  return pd;
+}
+
+// The strong contacts: one glyph each at its midpoint, oriented along it, scaled to its length
+// and tube diameter, coloured by its force.
+vtkSmartPointer<vtkActor> strong_tubes(const std::vector<const PairContact*>& strong,
+                                       const NetworkScale& scale, double mean_radius,
+                                       vtkScalarsToColors* colours) {
+  vtkNew<vtkPoints> mid;
+  mid->SetDataTypeToDouble();
+  vtkNew<vtkDoubleArray> axis, size, value;
+  axis->SetName("axis");
+  axis->SetNumberOfComponents(3);
+  size->SetName("size");
+  size->SetNumberOfComponents(3);
+  value->SetName("net_normal_force");
+  for (const PairContact* p : strong) {
+    double d[3];
+    for (int k = 0; k < 3; ++k) d[k] = p->b[k] - p->a[k];
+    const double len = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    if (!(len > 0)) continue;
+    const double r = scale.tube_radius(p->f) * mean_radius;
+    mid->InsertNextPoint(0.5 * (p->a[0] + p->b[0]), 0.5 * (p->a[1] + p->b[1]),
+                         0.5 * (p->a[2] + p->b[2]));
+    axis->InsertNextTuple(d);
+    size->InsertNextTuple3(len, 2 * r, 2 * r);
+    value->InsertNextValue(p->f);
+  }
+  vtkNew<vtkPolyData> glyph_points;
+  glyph_points->SetPoints(mid);
+  glyph_points->GetPointData()->AddArray(axis);
+  glyph_points->GetPointData()->AddArray(size);
+  glyph_points->GetPointData()->AddArray(value);
+  vtkNew<vtkGlyph3DMapper> glyphs;
+  glyphs->SetInputData(glyph_points);
+  glyphs->SetSourceData(unit_tube());
+  glyphs->SetOrientationArray("axis");
+  glyphs->SetOrientationModeToDirection();
+  glyphs->OrientOn();
+  glyphs->SetScaleArray("size");
+  glyphs->SetScaleModeToScaleByVectorComponents();
+  glyphs->ScalingOn();
+  glyphs->SetLookupTable(colours);
+  glyphs->SetScalarModeToUsePointFieldData();
+  glyphs->SelectColorArray("net_normal_force");
+  glyphs->SetColorModeToMapScalars();
+  glyphs->ScalarVisibilityOn();
+  glyphs->UseLookupTableScalarRangeOn();
+  auto actor = vtkSmartPointer<vtkActor>::New();
+  actor->SetMapper(glyphs);
+  actor->GetProperty()->SetAmbient(0.25);
+  actor->GetProperty()->SetDiffuse(0.75);
+  actor->GetProperty()->SetSpecular(0.1);
+  return actor;
+}
+
+// The weak contacts: thin lines (a pixel or two at any size: sub-pixel tubes would break up),
+// coloured by their force, which the map draws pale.
+vtkSmartPointer<vtkActor> weak_lines(const std::vector<const PairContact*>& weak,
+                                     vtkScalarsToColors* colours, double line_width) {
+  vtkNew<vtkPoints> ends;
+  ends->SetDataTypeToDouble();
+  vtkNew<vtkCellArray> lines;
+  vtkNew<vtkDoubleArray> value;
+  value->SetName("net_normal_force");
+  for (const PairContact* p : weak) {
+    const vtkIdType ids[2] = {ends->InsertNextPoint(p->a.data()),
+                              ends->InsertNextPoint(p->b.data())};
+    lines->InsertNextCell(2, ids);
+    value->InsertNextValue(p->f);
+  }
+  vtkNew<vtkPolyData> pd;
+  pd->SetPoints(ends);
+  pd->SetLines(lines);
+  pd->GetCellData()->AddArray(value);
+  vtkNew<vtkPolyDataMapper> mapper;
+  mapper->SetInputData(pd);
+  mapper->SetLookupTable(colours);
+  mapper->SetScalarModeToUseCellFieldData();
+  mapper->SelectColorArray("net_normal_force");
+  mapper->SetColorModeToMapScalars();
+  mapper->ScalarVisibilityOn();
+  mapper->UseLookupTableScalarRangeOn();
+  auto actor = vtkSmartPointer<vtkActor>::New();
+  actor->SetMapper(mapper);
+  actor->GetProperty()->SetLineWidth(float(line_width));
+  actor->GetProperty()->LightingOff();
+  return actor;
+}
+
+}  // namespace
+
+vtkSmartPointer<vtkImageData> render_force_network_image(vtkPolyData* particles,
+                                                         vtkPolyData* contacts, const Box& box,
+                                                         const RenderOptions& o) {
+  vtkDataArray* fnet = contacts->GetCellData()->GetArray("net_normal_force");
+  if (!fnet)
+    throw InputError("the contacts have no cell array 'net_normal_force' to draw the network by");
+  require_camera(o);
+  vtkDataArray* wall = contacts->GetCellData()->GetArray("wall");
+
+  // The pair contacts, and the scale of the whole frame's (a cut shows a part of them).
+  std::vector<PairContact> pairs;
+  std::vector<double> forces;
+  for (vtkIdType c = 0; c < contacts->GetNumberOfCells(); ++c) {
+    if (wall && wall->GetTuple1(c) != 0) continue;
+    vtkIdType np = 0;
+    const vtkIdType* ids = nullptr;
+    contacts->GetCellPoints(c, np, ids);
+    if (np != 2) continue;
+    PairContact p;
+    contacts->GetPoint(ids[0], p.a.data());
+    contacts->GetPoint(ids[1], p.b.data());
+    p.f = fnet->GetTuple1(c);
+    forces.push_back(p.f);
+    pairs.push_back(p);
+  }
+  const NetworkScale scale = network_scale(forces);
+  std::vector<const PairContact*> strong, weak;
+  for (const PairContact& p : pairs) {
+    if (o.cut && (in_front(p.a.data(), box, *o.cut) || in_front(p.b.data(), box, *o.cut))) continue;
+    (scale.strong(p.f) ? strong : weak).push_back(&p);
+  }
+  double mean_radius = 0;
+  if (vtkDataArray* radius = particles->GetPointData()->GetArray("radius"))
+    for (vtkIdType i = 0; i < radius->GetNumberOfTuples(); ++i)
+      mean_radius += radius->GetTuple1(i) / double(radius->GetNumberOfTuples());
+  const vtkSmartPointer<vtkColorTransferFunction> colours =
+      network_colours(scale.tension_cap, scale.compression_cap);
+
+  Picture pic(o.width, o.height);
+  pic.scene->AddActor(strong_tubes(strong, scale, mean_radius, colours));
+  pic.scene->AddActor(weak_lines(weak, colours, 1.5 * pic.font_scale));
+  // The particles as faint context: translucent, light grey. One colour and opacity for all,
+  // so blending them unsorted (no depth peeling, 8x slower on llvmpipe) gives the same picture.
+  const vtkSmartPointer<vtkPolyData> kept =
+      o.cut ? behind_cut(particles, box, *o.cut) : vtkSmartPointer<vtkPolyData>(particles);
+  vtkSmartPointer<vtkActor> ghosts = sphere_actor(kept, nullptr, nullptr);
+  ghosts->GetProperty()->SetColor(0.55, 0.6, 0.65);
+  ghosts->GetProperty()->SetOpacity(0.12);
+  ghosts->GetProperty()->SetSpecular(0);
+  pic.scene->AddActor(ghosts);
+  add_box_outline(pic, o, box);
+
+  // The bar spans the two caps; the contacts beyond them have its end colours.
+  const double lo = -scale.tension_cap,
+               hi = scale.compression_cap > 0 || lo < 0 ? scale.compression_cap : 1.0;
+  const ColourBarLabels labels = colour_bar_labels(lo, hi, false);
+  add_colour_bar(pic, colours, labels,
+                 "net_normal_force [N]\n(compression > 0; tubes: |f| above the mean of its sign)");
+
+  std::string caption = o.caption;
+  if (caption.empty()) {
+    char buf[256];
+    std::snprintf(buf, sizeof buf,
+                  "force network: %zu pair contacts, %zu tensile\n%zu of the %zu compressive "
+                  "strong (f > <f> = %.3g N): %.0f%% of the load",
+                  pairs.size(), scale.split.tensile, scale.split.strong, scale.split.compressive,
+                  scale.split.mean_compressive, 100 * scale.split.strong_fraction_load);
+    caption = time_caption(particles) + "\n" + buf;
+    if (o.cut) {
+      std::snprintf(buf, sizeof buf, ": the %zu contacts behind it", strong.size() + weak.size());
+      caption += "\n" + cut_caption(box, *o.cut) + buf;
+    }
+  }
+  add_caption(pic, caption);
+  place_camera(pic, o, box, bed_top(particles, box));
+  return pic.capture();
+}
+
+void render_force_network(vtkPolyData* particles, vtkPolyData* contacts, const Box& box,
+                          const RenderOptions& o, const std::filesystem::path& png) {
+  write_png(render_force_network_image(particles, contacts, box, o), png);
 }
 
 std::pair<int, int> parse_image_size(const std::string& text) {
@@ -405,15 +825,64 @@ std::pair<int, int> parse_image_size(const std::string& text) {
   return {w, h};
 }
 
+CutPlane parse_cut(const std::string& text, const std::string& flag) {
+  const auto bad = [&](const std::string& why) {
+    return InputError(flag + " '" + text + "': " + why +
+                      " (expected AXIS=FRACTION: AXIS x or y, a vertical plane, FRACTION in [0, "
+                      "1] of the box length, e.g. x=0.5)");
+  };
+  const std::size_t eq = text.find('=');
+  if (eq == std::string::npos) throw bad("no '='");
+  const std::string axis = text.substr(0, eq), number = text.substr(eq + 1);
+  CutPlane cut;
+  if (axis == "x" || axis == "X")
+    cut.axis = CutAxis::X;
+  else if (axis == "y" || axis == "Y")
+    cut.axis = CutAxis::Y;
+  else
+    throw bad("the axis '" + axis + "' is not x or y");
+  std::size_t used = 0;
+  double v = 0;
+  try {
+    v = std::stod(number, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used == 0 || used != number.size() || !std::isfinite(v))
+    throw bad("the fraction '" + number + "' is not a number");
+  if (v < 0 || v > 1) throw bad("the fraction " + number + " is outside [0, 1]");
+  cut.fraction = v;
+  return cut;
+}
+
+namespace {
+// frames/particles_NNNNNN.vtp -> frames/contacts_NNNNNN.vtp, written with it.
+std::filesystem::path contacts_beside(const std::filesystem::path& frame) {
+  std::string name = frame.filename().string();
+  if (name.rfind("particles_", 0) != 0)
+    throw InputError(frame.string() +
+                     ": --network needs a particle frame named particles_NNNNNN.vtp, with the "
+                     "contacts_NNNNNN.vtp of the same frame beside it");
+  name.replace(0, 9, "contacts");
+  const std::filesystem::path contacts = frame.parent_path() / name;
+  if (!std::filesystem::exists(contacts))
+    throw InputError(frame.string() + ": --network needs the contacts of this frame, " +
+                     contacts.string() +
+                     ", which does not exist (a run with [output] contacts "
+                     "= false writes none)");
+  return contacts;
+}
+}  // namespace
+
 int render_frame_command(const std::filesystem::path& frame, const std::string& color_by,
                          const std::string& camera, int width, int height,
-                         const std::filesystem::path& out_png) {
+                         const std::filesystem::path& out_png, const FrameView& view) {
   vtkSmartPointer<vtkPolyData> pd = read_vtp(frame);
   if (!pd->GetPointData()->GetArray("radius"))
     throw InputError(frame.string() +
                      " is not a cohpack particle frame: it has no point array "
                      "'radius'");
-  if (!pd->GetPointData()->GetArray(color_by.c_str())) {
+  if (!view.network && !pd->GetPointData()->GetArray(color_by.c_str())) {
     std::string names;
     for (int k = 0; k < pd->GetPointData()->GetNumberOfArrays(); ++k)
       if (const char* nm = pd->GetPointData()->GetArrayName(k))
@@ -442,7 +911,18 @@ int render_frame_command(const std::filesystem::path& frame, const std::string& 
   o.camera = camera;
   o.width = width;
   o.height = height;
-  render_particles(pd, box, o, out_png);
+  o.cut = view.cut;
+  if (!view.network) {
+    render_particles(pd, box, o, out_png);
+    return 0;
+  }
+  const std::filesystem::path contacts_file = contacts_beside(frame);
+  const vtkSmartPointer<vtkPolyData> contacts = read_vtp(contacts_file);
+  if (!contacts->GetCellData()->GetArray("net_normal_force"))
+    throw InputError(contacts_file.string() +
+                     " has no cell array 'net_normal_force' (not a cohpack contacts frame, or "
+                     "one written before that array existed)");
+  render_force_network(pd, contacts, box, o, out_png);
   return 0;
 }
 

@@ -2,6 +2,7 @@
 // Headless pictures of a particle frame: spheres at true radius coloured by a point array, a
 // scalar bar with the array's name and unit, the box outline, fixed camera presets. PNG output.
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -23,6 +24,9 @@ struct RenderOptions {
   std::string camera = "iso";
   int width = 1200, height = 900;  // [px]
   std::string caption;             // text at the top left; empty: "t = ... s   N = ..."
+  // Set: the cut-away view (viz.hpp): the spheres in front of the plane left out, the camera
+  // facing the cut from slightly above (`camera` is not used).
+  std::optional<CutPlane> cut;
 };
 
 // The labels of a colour bar over [lo, hi]: "nice" round values (steps of 1, 2, 2.5 or 5 x 10^k)
@@ -52,6 +56,23 @@ vtkSmartPointer<vtkImageData> render_particles_image(vtkPolyData* particles, con
 // The same, written as a PNG atomically. Throws OutputError naming the file.
 void render_particles(vtkPolyData* particles, const Box& box, const RenderOptions& options,
                       const std::filesystem::path& png);
+
+// The force network of a frame: the pair contacts of `contacts` (as written by
+// contacts_polydata; wall contacts left out) from centre to centre, coloured by their
+// net_normal_force f on a diverging map (tension blue, 0 light grey, compression red), each sign
+// over its own range up to its 99th percentile of |f| (beyond it, the end colour). Strong
+// contacts, |f| above the mean of their sign (for compression the strong network of
+// analysis::force_network_split), are tubes whose radius grows with |f| from 0.1 mean radii to
+// 0.4 (compression) or 0.3 (tension) at that percentile; weak ones thin lines. The particles
+// are faint translucent context; the caption gives the strong/weak split. With options.cut,
+// only the contacts between particles behind the plane. options.color_by is not used. Throws
+// InputError when `contacts` has no cell array net_normal_force or the camera is unknown,
+// OutputError when OSMesa fails.
+vtkSmartPointer<vtkImageData> render_force_network_image(vtkPolyData* particles,
+                                                         vtkPolyData* contacts, const Box& box,
+                                                         const RenderOptions& options);
+void render_force_network(vtkPolyData* particles, vtkPolyData* contacts, const Box& box,
+                          const RenderOptions& options, const std::filesystem::path& png);
 
 // render_frame_command (the `cohpack render` command) is declared in viz/viz.hpp.
 

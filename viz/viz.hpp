@@ -2,6 +2,7 @@
 // The entry points of viz/ for app/ (no VTK headers needed to include this one).
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
 #include <utility>
 
@@ -16,8 +17,9 @@ namespace cohpack::viz {
 //   frames/contacts_NNNNNN.vtp  + contacts.pvd    ([output] contacts)
 //   box.vtp (with frames or contacts), open_in_paraview.py (with frames)
 //   renders/initial.png, renders/final.png, renders/frame_NNNNNN.png every render_every-th
-//   frame; the first of [output] views under those names, the others as ..._<view>.png
-//                                                 ([output] snapshots, color_by, image size)
+//   frame; the first camera of [output] views under those names, the others as
+//   ..._<view>.png; at the final frame renders/force_network.png, and renders/cut.png when
+//   views holds "cut"                            ([output] snapshots, color_by, image size)
 //   plots/{rdf,force_distribution,coordination}.{png,csv} at the final frame  ([output] plots)
 // The .pvd files are rewritten atomically after every frame, so a run stopped at any moment
 // leaves valid series. Throws SceneError at construction when output.color_by is not a particle
@@ -31,12 +33,33 @@ std::unique_ptr<RunObserver> make_output_observer(const Scene& scene,
 // final state twice (analyze() takes seconds for a 4500-particle bed).
 const analysis::Analysis* final_analysis(const RunObserver& output_observer);
 
-// `cohpack render FRAME.vtp [--color-by ARRAY] [--camera iso|front|top] [--size WxH] -o out.png`.
-// Returns 0. Throws InputError naming the file (missing or unreadable .vtp, unknown array or
-// camera, bad size) and OutputError naming out.png when it cannot be written.
+// A vertical plane through the bed for the cut-away view: axis = fraction x the box length
+// along x or y. The spheres whose centre lies in front of it (x > plane for an x cut, y < plane
+// for a y cut: the side the iso camera looks from) are left out, and the camera faces the cut.
+enum class CutAxis { X, Y };
+struct CutPlane {
+  CutAxis axis = CutAxis::X;
+  double fraction = 0.5;  // in [0, 1]
+};
+// "x=0.5" (AXIS=FRACTION) -> CutPlane. Throws InputError naming `flag` and the text when the
+// axis is not x or y, the fraction not a number or outside [0, 1].
+CutPlane parse_cut(const std::string& text, const std::string& flag = "--cut");
+
+// What `cohpack render` draws: the particles coloured by an array (the default), or the force
+// network (`--network`, from the contacts_NNNNNN.vtp beside the frame); either of them cut away
+// (`--cut`).
+struct FrameView {
+  bool network = false;
+  std::optional<CutPlane> cut;
+};
+
+// `cohpack render FRAME.vtp [--color-by ARRAY] [--camera iso|front|top] [--network]
+// [--cut AXIS=FRACTION] [--size WxH] -o out.png`. Returns 0. Throws InputError naming the file
+// (missing or unreadable .vtp, unknown array or camera, bad size, no contacts frame for
+// --network) and OutputError naming out.png when it cannot be written.
 int render_frame_command(const std::filesystem::path& frame, const std::string& color_by,
                          const std::string& camera, int width, int height,
-                         const std::filesystem::path& out_png);
+                         const std::filesystem::path& out_png, const FrameView& view = {});
 
 // A saved particle frame read back: the state (masses from `density`), the box and time from its
 // field data, and the touching contacts from the contacts_NNNNNN.vtp beside it when present.

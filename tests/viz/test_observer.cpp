@@ -141,6 +141,7 @@ TEST_CASE("observer: a whole run's files, series and plots", "[observer]") {
                         "renders/final_top.png",
                         "renders/frame_000002.png",
                         "renders/frame_000002_top.png",
+                        "renders/force_network.png",
                         "plots/rdf.png",
                         "plots/rdf.csv",
                         "plots/force_distribution.png",
@@ -155,6 +156,7 @@ TEST_CASE("observer: a whole run's files, series and plots", "[observer]") {
     CHECK(fs::exists(out / f));
   }
   CHECK_FALSE(fs::exists(out / "renders/frame_000001.png"));
+  CHECK_FALSE(fs::exists(out / "renders/cut.png"));  // not in views
   CHECK(not_blank(out / "renders/final.png", 320, 240));
   for (const char* p :
        {"rdf", "force_distribution", "coordination", "porosity_profile", "contact_force_pdf"}) {
