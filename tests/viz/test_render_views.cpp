@@ -65,25 +65,33 @@ struct DepthBed {
 };
 
 // The pixels of a band of image rows [y0, y1) left of the colour-bar strip: how many show a
-// tube's red (compression) or blue (tension), and the summed redness (red minus blue) of the red
-// ones, which grows with both the tubes' width and the depth of their colour.
+// tube's red (compression) or blue (tension), the summed redness (red minus blue) of the red
+// ones, and the runs of red pixels along the rows (their mean length: a tube's width in a view
+// across it).
 struct Band {
-  long red = 0, blue = 0;
+  long red = 0, blue = 0, red_runs = 0;
   double redness = 0;
+  double run_width() const { return red_runs > 0 ? double(red) / double(red_runs) : 0; }
+  double mean_redness() const { return red > 0 ? redness / double(red) : 0; }
 };
 Band band(vtkImageData* img, int y0, int y1) {
   const auto [w, h] = vizt::size_of(img);
   Band b;
-  for (int y = std::max(y0, 0); y < std::min(y1, h); ++y)
+  for (int y = std::max(y0, 0); y < std::min(y1, h); ++y) {
+    bool in_run = false;
     for (int x = 0; x < int(0.8 * w); ++x) {
       const auto c = vizt::pixel(img, x, y);
-      if (c[0] - c[2] > 0.2) {
+      const bool red = c[0] - c[2] > 0.2;
+      if (red) {
         ++b.red;
         b.redness += c[0] - c[2];
+        if (!in_run) ++b.red_runs;
       } else if (c[2] - c[0] > 0.2) {
         ++b.blue;
       }
+      in_run = red;
     }
+  }
   return b;
 }
 
@@ -154,13 +162,16 @@ TEST_CASE("force network: tubes widen and redden with depth in a bed loaded by i
   const int third = (hi - lo + 1) / 3;
   const Band lower = band(img, lo, lo + third);  // y = 0 is the bottom row
   const Band upper = band(img, hi + 1 - third, hi + 1);
-  INFO("lower third: " << lower.red << " red pixels, redness " << lower.redness << ", "
-                       << lower.blue << " blue; upper third: " << upper.red << " red, redness "
-                       << upper.redness << ", " << upper.blue << " blue");
+  INFO("lower third: " << lower.red << " red pixels in runs " << lower.run_width()
+                       << " px wide, redness " << lower.mean_redness() << " each, " << lower.blue
+                       << " blue; upper third: " << upper.red << " red in runs "
+                       << upper.run_width() << " px wide, redness " << upper.mean_redness()
+                       << " each, " << upper.blue << " blue");
   CHECK(lower.red > 2000);
   CHECK(lower.red > 3 * upper.red);
   CHECK(lower.redness > 4 * upper.redness);
-  CHECK(lower.redness / double(lower.red) > upper.redness / double(std::max(upper.red, 1L)));
+  CHECK(lower.run_width() > 1.8 * upper.run_width());        // wider tubes
+  CHECK(lower.mean_redness() > 1.3 * upper.mean_redness());  // and a deeper red
   // The tensile contacts of the top layer in the other colour, and only there.
   CHECK(upper.blue > 200);
   CHECK(lower.blue == 0);
