@@ -23,8 +23,9 @@ enum class Rolling { None, Cdt };
 // the XML: smaller and faster, but not XML, so expat-based readers such as Debian 12's ParaView
 // 5.11 reject it).
 enum class VtkEncoding { Inline, RawAppended };
-// A camera of the run's snapshots: Iso (oblique, from +x -y +z), Front (along +y), Top (down -z).
-enum class View { Iso, Front, Top };
+// A view of the run's snapshots: the cameras Iso (oblique, from +x -y +z), Front (along +y), Top
+// (down -z); Cut adds renders/cut.png, the bed cut open at x = lx / 2 (viz/render.hpp).
+enum class View { Iso, Front, Top, Cut };
 
 // The scene-file spelling of each enumerator: the one list the loader, the resolved scene and
 // to_string read.
@@ -45,8 +46,8 @@ inline constexpr std::array<EnumName<Rolling>, 2> kRollingNames{
     {{"none", Rolling::None}, {"cdt", Rolling::Cdt}}};
 inline constexpr std::array<EnumName<VtkEncoding>, 2> kVtkEncodingNames{
     {{"inline", VtkEncoding::Inline}, {"raw-appended", VtkEncoding::RawAppended}}};
-inline constexpr std::array<EnumName<View>, 3> kViewNames{
-    {{"iso", View::Iso}, {"front", View::Front}, {"top", View::Top}}};
+inline constexpr std::array<EnumName<View>, 4> kViewNames{
+    {{"iso", View::Iso}, {"front", View::Front}, {"top", View::Top}, {"cut", View::Cut}}};
 
 const char* to_string(Distribution d);
 const char* to_string(NormalModel m);
@@ -54,7 +55,7 @@ const char* to_string(Cohesion c);
 const char* to_string(Rolling r);
 const char* to_string(VtkEncoding e);
 const char* to_string(View v);
-// The view of that name ("iso", "front", "top"), or nullopt.
+// The view of that name ("iso", "front", "top", "cut"), or nullopt.
 std::optional<View> parse_view(std::string_view name);
 
 // A user error in an input: which file (or "--set"), line (0 if unknown), key and value, and what

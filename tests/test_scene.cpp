@@ -338,7 +338,7 @@ TEST_CASE("scene: wrong types", "[scene]") {
                     "s.toml:25: gravity.g = [0, 0, \"down\"]: an array of 3 numbers [gx, gy, gz]");
   CHECK_THROWS_WITH(parse(kMinimal + "[output]\nviews = [\"iso\", \"side\"]\n"),
                     "s.toml:25: output.views = [\"iso\", \"side\"]: an array of strings, each one "
-                    "of \"iso\", \"front\", \"top\"");
+                    "of \"iso\", \"front\", \"top\", \"cut\"");
   CHECK_THROWS_WITH(
       parse("box = 3\n" + with("[box]\nlx = 0.006\nly = 0.006\ninitial_porosity = 0.75\n", "")),
       "s.toml:1: box = 3: a table ([box])");
@@ -454,7 +454,7 @@ TEST_CASE("scene: output.color_by names a particle frame array, views a camera",
 
   CHECK_THROWS_WITH(parse(kMinimal + "[output]\nviews = []\n"),
                     Catch::Matchers::Contains("output.views = []: an array of strings, each one of "
-                                              "\"iso\", \"front\", \"top\", at least one"));
+                                              "\"iso\", \"front\", \"top\", \"cut\", at least one"));
   for (const auto& v : cohpack::kViewNames) {
     INFO(v.name);
     CHECK(cohpack::parse_view(v.name) == v.value);
