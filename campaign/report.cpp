@@ -24,6 +24,7 @@
 #include "sim/rng.hpp"
 #include "sim/run.hpp"
 #include "sim/run_folder.hpp"
+#include "sim/text.hpp"
 
 namespace cohpack::report {
 
@@ -131,33 +132,6 @@ bool parse_double(const std::string& text, double& out) {
   char* end = nullptr;
   out = std::strtod(text.c_str(), &end);
   return errno == 0 && end == text.c_str() + text.size() && std::isfinite(out);
-}
-
-std::string trim(const std::string& s) {
-  const auto b = s.find_first_not_of(" \t\r\n");
-  if (b == std::string::npos) return {};
-  const auto e = s.find_last_not_of(" \t\r\n");
-  return s.substr(b, e - b + 1);
-}
-
-// Split a CSV line on commas; the last field takes the rest of the line when max_fields > 0.
-std::vector<std::string> split_csv(const std::string& line, std::size_t max_fields = 0) {
-  std::vector<std::string> out;
-  std::size_t start = 0;
-  while (true) {
-    if (max_fields > 0 && out.size() + 1 == max_fields) {
-      out.push_back(trim(line.substr(start)));
-      break;
-    }
-    const auto comma = line.find(',', start);
-    if (comma == std::string::npos) {
-      out.push_back(trim(line.substr(start)));
-      break;
-    }
-    out.push_back(trim(line.substr(start, comma - start)));
-    start = comma + 1;
-  }
-  return out;
 }
 
 std::string read_text(const fs::path& file) {

@@ -17,6 +17,7 @@ add_library(cohpack_sim STATIC
   run.cpp
   check.cpp
   frame_arrays.cpp
+  text.cpp
   analysis.cpp
 )
 target_include_directories(cohpack_sim PUBLIC ${PROJECT_SOURCE_DIR})

@@ -1,5 +1,7 @@
 #include "sim/analysis.hpp"
 
+#include "sim/text.hpp"
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -167,12 +169,6 @@ std::vector<std::size_t> all_indices(std::size_t n) {
 
 nlohmann::json opt_json(const std::optional<double>& v) {
   return v ? nlohmann::json(*v) : nlohmann::json(nullptr);
-}
-
-std::string fmt(double v) {
-  std::ostringstream o;
-  o << v;
-  return o.str();
 }
 
 nlohmann::json vec_json(const Vec3& v) {
@@ -698,10 +694,10 @@ nlohmann::json to_json(const Analysis& a) {
       {"definition",
        "1 - particle volume inside [0,lx]x[0,ly]x[0,H] (exact sphere-box) / (lx ly H); H = mean "
        "over a grid of columns (cell " +
-           fmt(o.column_cell) +
+           general(o.column_cell) +
            " mean diameters) of the highest particle top z+R of the particles centred in the "
            "column; bulk_max_height uses the highest top; core leaves out bands of " +
-           fmt(o.band_wall) + "/" + fmt(o.band_floor) + "/" + fmt(o.band_surface) +
+           general(o.band_wall) + "/" + general(o.band_floor) + "/" + general(o.band_surface) +
            " mean radii at the side walls/floor/free surface (null: empty core)"}};
   out["coordination"] = {
       {"mean", a.coordination_mean},

@@ -6,7 +6,7 @@
 
 #include "sim/contact_model.hpp"
 #include "sim/material.hpp"
-#include "sim/run.hpp"
+#include "sim/steps.hpp"
 
 namespace cohpack {
 

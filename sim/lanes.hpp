@@ -92,9 +92,8 @@ inline PackVec3 choose(const PackMask& c, const PackVec3& a, const PackVec3& b) 
   return {c ? a.x : b.x, c ? a.y : b.y, c ? a.z : b.z};
 }
 
-// Lane l gets base[Stride * idx[l]] (idx: kLanes indices). Plain loads: in the solver they beat
-// the AVX-512 gather instruction by 9% on the Zen 4 host of 2026-12-13 and by 20% on this Zen 5
-// host (bench_step, 1 thread, alternating runs).
+// Lane l gets base[Stride * idx[l]] (idx: kLanes indices). Plain loads, not the AVX-512 gather
+// instruction, which they beat in the solver (bench/README.md, "Queue in reach first").
 template <int Stride>
 inline Pack gather(const double* base, const std::uint32_t* idx) {
   Pack r;

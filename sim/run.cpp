@@ -1,5 +1,7 @@
 #include "sim/run.hpp"
 
+#include "sim/text.hpp"
+
 #include <charconv>
 #include <chrono>
 #include <cmath>
@@ -11,6 +13,7 @@
 #include "sim/check.hpp"
 #include "sim/fileio.hpp"
 #include "sim/state_io.hpp"
+#include "sim/text.hpp"
 
 namespace cohpack {
 
@@ -60,14 +63,6 @@ SolverParams solver_params(const Scene& scene, const Box& box) {
   return p;
 }
 
-namespace {
-std::string fmt(double v) {
-  std::ostringstream s;
-  s << v;
-  return s.str();
-}
-}  // namespace
-
 InitialBed make_initial_bed(const Scene& scene) {
   InitialBed bed;
   bed.box.lx = scene.box.lx;
@@ -89,10 +84,10 @@ InitialBed make_initial_bed(const Scene& scene) {
       if (!(x.x() > 0 && x.y() > 0 && x.z() > 0 && x.x() < bed.box.lx && x.y() < bed.box.ly &&
             x.z() < bed.box.lz))
         throw InputError(scene.particles.initial_state->string() + ": particle id " +
-                         std::to_string(bed.state.id[i]) + " at (" + fmt(x.x()) + ", " +
-                         fmt(x.y()) + ", " + fmt(x.z()) + ") has its centre outside the box " +
-                         fmt(bed.box.lx) + " x " + fmt(bed.box.ly) + " x " + fmt(bed.box.lz) +
-                         " m");
+                         std::to_string(bed.state.id[i]) + " at (" + general(x.x()) + ", " +
+                         general(x.y()) + ", " + general(x.z()) +
+                         ") has its centre outside the box " + general(bed.box.lx) + " x " +
+                         general(bed.box.ly) + " x " + general(bed.box.lz) + " m");
     }
     return bed;
   }
@@ -106,11 +101,11 @@ InitialBed make_initial_bed(const Scene& scene) {
     bed.state = insert_random(radii, bed.box, scene.material.density, rng);
   } catch (const InsertionError& e) {
     if (scene.box.initial_porosity)
-      throw SceneError(file, 0, "box.initial_porosity", fmt(*scene.box.initial_porosity),
+      throw SceneError(file, 0, "box.initial_porosity", general(*scene.box.initial_porosity),
                        std::string("a looser bed: ") + e.what() +
                            " (random placement fills at most ~0.35 of the volume, so "
                            "initial_porosity should be >= ~0.65)");
-    throw SceneError(file, 0, "box.lz", fmt(*scene.box.lz),
+    throw SceneError(file, 0, "box.lz", general(*scene.box.lz),
                      std::string("a taller box: ") + e.what());
   }
   bed.inserted = true;
@@ -143,7 +138,7 @@ std::vector<ContactRecord> contacts_now(const System& sys) {
 }
 
 std::string where(const System& sys) {
-  return "at step " + std::to_string(sys.steps()) + " (t = " + fmt(sys.time()) + " s)";
+  return "at step " + std::to_string(sys.steps()) + " (t = " + general(sys.time()) + " s)";
 }
 
 // NaN/Inf anywhere, or a centre outside the box: the run has gone wrong.
@@ -160,8 +155,8 @@ std::string state_failure(const System& sys) {
              "check: dt / t_R)";
     const Vec3& x = s.x[i];
     if (x.x() < 0 || x.y() < 0 || x.z() < 0 || x.x() > box.lx || x.y() > box.ly || x.z() > box.lz)
-      return "particle id " + std::to_string(s.id[i]) + " left the box at (" + fmt(x.x()) + ", " +
-             fmt(x.y()) + ", " + fmt(x.z()) + ") " + where(sys) +
+      return "particle id " + std::to_string(s.id[i]) + " left the box at (" + general(x.x()) +
+             ", " + general(x.y()) + ", " + general(x.z()) + ") " + where(sys) +
              ": it passed through a wall, so the time step is too large for the impact speed";
   }
   return {};
@@ -185,8 +180,8 @@ std::string overlap_failure(const System& sys, double limit) {
     who = "particle id " + std::to_string(s.id[worst->i]) + " and " +
           (worst->j >= 0 ? "particle id " + std::to_string(s.id[std::size_t(worst->j)])
                          : "wall " + std::to_string(-1 - worst->j));
-  return who + " overlap by " + fmt(sys.max_overlap_ratio()) +
-         " R (limit run.max_overlap = " + fmt(limit) + ") " + where(sys) +
+  return who + " overlap by " + general(sys.max_overlap_ratio()) +
+         " R (limit run.max_overlap = " + general(limit) + ") " + where(sys) +
          ": the time step is too large for the impact, or the material too soft for its load";
 }
 
@@ -206,15 +201,15 @@ void speed_warnings(const System& sys, RunObserver& observer, bool& warned_conta
     const double t_c = hertz_contact_time(
         0.5 * R, 0.5 * m, effective_youngs_modulus(p.material, p.material), 2.0 * v_max);
     if (t_c < 10.0 * dt) {
-      observer.on_warning("the fastest particle (" + fmt(v_max) + " m/s) " + where(sys) +
-                          " makes Hertz contacts of " + fmt(t_c) + " s, only " + fmt(t_c / dt) +
-                          " steps: results may be inaccurate");
+      observer.on_warning("the fastest particle (" + general(v_max) + " m/s) " + where(sys) +
+                          " makes Hertz contacts of " + general(t_c) + " s, only " +
+                          general(t_c / dt) + " steps: results may be inaccurate");
       warned_contact_time = true;
     }
   }
   if (!warned_skin && v_max * dt * 10.0 > 0.5 * sys.skin()) {
-    observer.on_warning("the fastest particle (" + fmt(v_max) + " m/s) " + where(sys) +
-                        " crosses half the skin (" + fmt(sys.skin()) +
+    observer.on_warning("the fastest particle (" + general(v_max) + " m/s) " + where(sys) +
+                        " crosses half the skin (" + general(sys.skin()) +
                         " m) in under 10 steps: raise run.skin");
     warned_skin = true;
   }
@@ -342,10 +337,10 @@ RunResult run_simulation(const Scene& scene, System& sys, RunObserver& observer,
   const auto steps_of = [&](const char* key, double duration, std::int64_t least) {
     const std::optional<std::int64_t> n = step_count(duration, dt);
     if (!n || *n < least)
-      throw SceneError(scene.file.string(), 0, key, fmt(duration),
+      throw SceneError(scene.file.string(), 0, key, general(duration),
                        "a duration of " + std::to_string(least) + " to " +
-                           std::to_string(kMaxSteps) + " steps of run.dt = " + fmt(dt) +
-                           " s (here " + fmt(duration / dt) + " steps)");
+                           std::to_string(kMaxSteps) + " steps of run.dt = " + general(dt) +
+                           " s (here " + general(duration / dt) + " steps)");
     return *n;
   };
   const std::int64_t last_step = steps_of("run.t_end", scene.run.t_end, 1);
@@ -410,7 +405,7 @@ RunResult run_simulation(const Scene& scene, System& sys, RunObserver& observer,
   while (true) {
     if (sys.steps() >= last_step) {
       res.stop = StopReason::TEnd;
-      res.message = "reached t_end = " + fmt(scene.run.t_end) + " s";
+      res.message = "reached t_end = " + general(scene.run.t_end) + " s";
       break;
     }
     if (options.interrupt && options.interrupt->load()) {
@@ -445,8 +440,9 @@ RunResult run_simulation(const Scene& scene, System& sys, RunObserver& observer,
           armed = true;
         else if (armed) {
           res.stop = StopReason::Settled;
-          res.message = "settled: mean speed " + fmt(v_mean) + " m/s < settle_speed " +
-                        fmt(scene.run.settle_speed) + " m/s at t = " + fmt(sys.time()) + " s";
+          res.message = "settled: mean speed " + general(v_mean) + " m/s < settle_speed " +
+                        general(scene.run.settle_speed) + " m/s at t = " + general(sys.time()) +
+                        " s";
           break;
         }
       }

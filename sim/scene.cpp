@@ -5,7 +5,8 @@
 
 #include "sim/fileio.hpp"
 #include "sim/frame_arrays.hpp"
-#include "sim/run.hpp"
+#include "sim/steps.hpp"
+#include "sim/text.hpp"
 
 #include <toml++/toml.h>
 #include <algorithm>
@@ -157,25 +158,9 @@ std::string unknown_key_phrase(const SectionDef& s) {
   return "unknown key: expected one of " + join(names);
 }
 
-std::string trim(std::string_view s) {
-  const auto ws = [](char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n'; };
-  while (!s.empty() && ws(s.front())) s.remove_prefix(1);
-  while (!s.empty() && ws(s.back())) s.remove_suffix(1);
-  return std::string(s);
-}
-
-// Shortest text that reads back as the same double (for messages: 3, 7.5e-05).
-std::string short_number(double x) {
-  if (std::isnan(x)) return "nan";
-  if (std::isinf(x)) return x > 0 ? "inf" : "-inf";
-  std::array<char, 64> buf{};
-  const auto res = std::to_chars(buf.data(), buf.data() + buf.size(), x);
-  return std::string(buf.data(), res.ptr);
-}
-
-// The same, always recognisable as a TOML float (3.0).
-std::string format_double(double x) {
-  std::string s = short_number(x);
+// The shortest form, always recognisable as a TOML float (3.0).
+std::string toml_float(double x) {
+  std::string s = shortest(x);
   if (s.find_first_of(".eEni") == std::string::npos) s += ".0";
   return s;
 }
@@ -191,7 +176,7 @@ std::string step_phrase(double n) {
 
 // One TOML value on one line: floats in shortest round-trip form, strings as basic strings.
 std::string format_node(const toml::node& n) {
-  if (const auto* f = n.as_floating_point()) return format_double(f->get());
+  if (const auto* f = n.as_floating_point()) return toml_float(f->get());
   if (const auto* a = n.as_array()) {
     std::string out = "[";
     for (std::size_t i = 0; i < a->size(); ++i) out += (i ? ", " : "") + format_node(*a->get(i));
@@ -608,10 +593,10 @@ void check_run(const Section& s, Scene& sc) {
   // an int64 and a double hold exactly (at most kMaxSteps).
   if (sc.run.t_end < sc.run.dt)
     s.fail("t_end",
-           "a number >= run.dt (" + short_number(sc.run.dt) + " s): a run takes at least one step");
+           "a number >= run.dt (" + shortest(sc.run.dt) + " s): a run takes at least one step");
   if (!step_count(sc.run.t_end, sc.run.dt))
     s.fail("t_end", "a number of at most " + step_phrase(double(kMaxSteps)) +
-                        " steps of run.dt = " + short_number(sc.run.dt) +
+                        " steps of run.dt = " + shortest(sc.run.dt) +
                         " s (t_end / dt = " + step_phrase(sc.run.t_end / sc.run.dt) + " steps)");
 }
 
@@ -635,15 +620,14 @@ void check_particles(const Section& s, Scene& sc) {
   if (p.distribution == Distribution::Uniform && !s.present("width") && !from_state)
     s.missing("width", "missing required key (distribution \"uniform\")");
   if (s.present("width") && s.present("radius") && !(p.width < 2 * p.radius))
-    s.fail("width",
-           "a number >= 0 and < 2 x particles.radius (" + short_number(2 * p.radius) + ")");
+    s.fail("width", "a number >= 0 and < 2 x particles.radius (" + shortest(2 * p.radius) + ")");
   if (p.distribution == Distribution::Gaussian && !s.present("sigma") && !from_state)
     s.missing("sigma", "missing required key (distribution \"gaussian\")");
   if (p.distribution == Distribution::Gaussian && s.present("sigma") && s.present("radius") &&
       !(p.radius - p.truncate * p.sigma > 0))
     s.fail("sigma",
            "a number >= 0 with particles.radius - particles.truncate x sigma > 0 (radius " +
-               short_number(p.radius) + ", truncate " + short_number(p.truncate) + ")");
+               shortest(p.radius) + ", truncate " + shortest(p.truncate) + ")");
 }
 
 void check_contact(const Section& s, Scene& sc) {
@@ -654,8 +638,8 @@ void check_contact(const Section& s, Scene& sc) {
     s.missing("hamaker", "missing required key (van_der_waals = true)");
   if (!(c.vdw_cutoff > c.h_min)) {
     if (s.present("vdw_cutoff"))
-      s.fail("vdw_cutoff", "a number > contact.h_min (" + short_number(c.h_min) + ")");
-    s.fail("h_min", "a number > 0 and < contact.vdw_cutoff (" + short_number(c.vdw_cutoff) + ")");
+      s.fail("vdw_cutoff", "a number > contact.h_min (" + shortest(c.h_min) + ")");
+    s.fail("h_min", "a number > 0 and < contact.vdw_cutoff (" + shortest(c.vdw_cutoff) + ")");
   }
 }
 
@@ -667,13 +651,13 @@ void check_output(const Section& s, Scene& sc) {
   const auto frame_steps = step_count(o.every, sc.run.dt);
   if (!frame_steps)
     s.fail("every", "a number >= 0 of at most " + step_phrase(double(kMaxSteps)) +
-                        " steps of run.dt = " + short_number(sc.run.dt) +
+                        " steps of run.dt = " + shortest(sc.run.dt) +
                         " s (every / dt = " + step_phrase(o.every / sc.run.dt) + " steps)");
   const std::int64_t last_step = *step_count(sc.run.t_end, sc.run.dt);
   const std::int64_t frames = (last_step - 1) / std::max<std::int64_t>(1, *frame_steps) + 2;
   if (frames > INT_MAX)
     s.fail("every", "a number >= 0 giving at most " + std::to_string(INT_MAX) +
-                        " frames to run.t_end = " + short_number(sc.run.t_end) + " s (here " +
+                        " frames to run.t_end = " + shortest(sc.run.t_end) + " s (here " +
                         std::to_string(frames) + " frames)");
 }
 

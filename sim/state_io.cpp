@@ -13,23 +13,9 @@
 #include <vector>
 
 #include "sim/fileio.hpp"
+#include "sim/text.hpp"
 
 namespace cohpack {
-
-namespace {
-std::vector<std::string> split_csv(const std::string& line) {
-  std::vector<std::string> out;
-  std::string cell;
-  std::istringstream in(line);
-  while (std::getline(in, cell, ',')) {
-    const auto b = cell.find_first_not_of(" \t\r");
-    const auto e = cell.find_last_not_of(" \t\r");
-    out.push_back(b == std::string::npos ? "" : cell.substr(b, e - b + 1));
-  }
-  if (!line.empty() && line.back() == ',') out.push_back("");
-  return out;
-}
-}  // namespace
 
 State read_state_csv(const std::filesystem::path& path, double density) {
   std::ifstream in(path);

@@ -131,7 +131,6 @@ class System {
   void compute_forces();
 
   const State& state() const { return state_; }
-  State& mutable_state() { return state_; }
   const SolverParams& params() const { return params_; }
   // The skins in use [m]: params().skin / near_skin, or their defaults for this bed.
   double skin() const { return skin_; }
@@ -140,7 +139,6 @@ class System {
   // Simulated time = steps x dt (no accumulated round-off) [s].
   double time() const { return double(steps_) * params_.dt; }
   std::int64_t steps() const { return steps_; }
-  void set_steps(std::int64_t steps) { steps_ = steps; }
 
   // When on, each force evaluation refreshes contacts() (for output and analysis steps).
   void set_record_contacts(bool on) { record_ = on; }

@@ -16,7 +16,9 @@
 #include <sstream>
 #include <string>
 
+#include <toml++/toml.h>
 #include <catch2/catch.hpp>
+#include <cmath>
 #include <nlohmann/json.hpp>
 
 namespace fs = std::filesystem;
@@ -273,7 +275,21 @@ TEST_CASE("cli: check prints the derived table", "[cli]") {
   for (const char* row : {"Rayleigh time", "dt / t_R", "k_n", "g_n", "contact time",
                           "SJKR / weight", "vdW at h_min / weight", "box lz", "cost"})
     CHECK(r.output.find(row) != std::string::npos);
-  CHECK(r.output.find("0.123") != std::string::npos);  // dt / t_R = 1e-8 / 8.1e-8
+  // The dt / t_R row's value, against the Rayleigh time by hand for the scene's iron:
+  // t_R = pi R sqrt(rho / G) / (0.1631 nu + 0.8766), G = Y / (2 (1 + nu)).
+  const toml::table sc =
+      toml::parse_file(std::string(COHPACK_SOURCE_DIR) + "/scenes/paper/hertz-coh-mono-R075.toml");
+  const auto num = [&](const char* section, const char* key) {
+    return sc[section][key].value<double>().value_or(std::nan(""));
+  };
+  const double nu = num("material", "poisson_ratio");
+  const double G = num("material", "youngs_modulus") / (2 * (1 + nu));
+  const double t_R = 3.141592653589793 * num("particles", "radius") *
+                     std::sqrt(num("material", "density") / G) / (0.1631 * nu + 0.8766);
+  const std::size_t at = r.output.find("dt / t_R");
+  REQUIRE(at != std::string::npos);
+  const double shown = std::stod(r.output.substr(at + std::string("dt / t_R").size()));
+  CHECK(shown == Approx(num("run", "dt") / t_R).epsilon(1e-5));  // printed to 6 digits
 }
 
 TEST_CASE("cli: bad input gives a clear message, exit 2 and writes nothing", "[cli]") {

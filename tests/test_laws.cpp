@@ -206,7 +206,12 @@ TEST_CASE("SJKR area against sphere-sphere and sphere-plane geometry", "[laws]")
   }
   const double d = 1e-9;
   CHECK(rel_close(sjkr_area_sphere_plane(R, R - d), 2 * pi * R * d, 1e-4));
-  CHECK(sjkr_force(0.28, 2.0) == 0.56);
+  // SJKR between equal spheres at a small overlap d: the lens has radius^2 = R d - d^2 / 4, so the
+  // force is k pi R d to first order in d / R.
+  for (const double dd : {1e-10, 1e-9, 1e-8}) {
+    const double F = sjkr_force(0.28, sjkr_area_sphere_sphere(2 * R - dd, R, R));
+    CHECK(rel_close(F, 0.28 * pi * R * dd, 2 * dd / R));
+  }
 }
 
 TEST_CASE("van der Waals sphere-sphere (Eq. 9) and sphere-plane", "[laws]") {

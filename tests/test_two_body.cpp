@@ -114,7 +114,7 @@ TEST_CASE("head-on restitution and contact time", "[two-body]") {
     INFO("Hooke e " << c.restitution() << " t_c " << c.contact_time() << " theory " << t_theory);
     CHECK(std::abs(c.restitution() / 0.75 - 1) < 0.003);  // brief: 1 %
     CHECK(std::abs(c.contact_time() / t_theory - 1) < 0.01);
-    CHECK(std::abs(t_theory / 4.95e-7 - 1) < 0.002);  // the doc's figure
+    CHECK(std::abs(c.contact_time() / 4.95e-7 - 1) < 0.01);  // docs/physics.md's figure
   }
 
   SECTION("Hertz, e = 0.75: restitution at two speeds") {

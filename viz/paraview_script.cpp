@@ -1,4 +1,5 @@
 #include "viz/paraview_script.hpp"
+#include "sim/text.hpp"
 
 #include "viz/vtk_output.hpp"
 
@@ -282,8 +283,8 @@ elif not IN_GUI:
                                            ? std::string()
                                            : " [" + frame_array_unit(color_by) + "]"));
   replace("@COLOR@", color_by);
-  replace("@TUBE_MIN@", format_double(0.1 * tube_radius));
-  replace("@TUBE_MAX@", format_double(tube_radius));
+  replace("@TUBE_MIN@", shortest(0.1 * tube_radius));
+  replace("@TUBE_MAX@", shortest(tube_radius));
   replace("@CONTACTS@", contacts ? "True" : "False");
   return s;
 }

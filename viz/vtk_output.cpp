@@ -23,6 +23,7 @@
 #include <vtkXMLPolyDataWriter.h>
 
 #include "sim/fileio.hpp"
+#include "sim/text.hpp"
 
 namespace cohpack::viz {
 
@@ -259,19 +260,13 @@ vtkSmartPointer<vtkPolyData> read_vtp(const std::filesystem::path& file) {
   return pd;
 }
 
-std::string format_double(double v) {
-  char buf[64];
-  const auto res = std::to_chars(buf, buf + sizeof buf, v);
-  return std::string(buf, res.ptr);
-}
-
 std::string PvdSeries::xml(const std::vector<std::pair<double, std::string>>& entries) {
   std::ostringstream s;
   s << "<?xml version=\"1.0\"?>\n"
        "<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n"
        "  <Collection>\n";
   for (const auto& [t, f] : entries)
-    s << "    <DataSet timestep=\"" << format_double(t) << "\" group=\"\" part=\"0\" file=\"" << f
+    s << "    <DataSet timestep=\"" << shortest(t) << "\" group=\"\" part=\"0\" file=\"" << f
       << "\"/>\n";
   s << "  </Collection>\n</VTKFile>\n";
   return s.str();

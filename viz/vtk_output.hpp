@@ -77,7 +77,4 @@ class PvdSeries {
   std::vector<std::pair<double, std::string>> entries_;
 };
 
-// Shortest text that reads back as the same double ("0.001", not "0.0010000000000000000208").
-std::string format_double(double v);
-
 }  // namespace cohpack::viz

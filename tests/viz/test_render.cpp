@@ -168,7 +168,22 @@ TEST_CASE("render: an empty bed is just the box", "[render]") {
   o.height = 150;
   const auto img =
       viz::render_particles_image(viz::particles_polydata(State{}, {}, 0, box), box, o);
-  CHECK(vizt::size_of(img) == std::array<int, 2>{200, 150});
+  REQUIRE(vizt::size_of(img) == std::array<int, 2>{200, 150});
+  // The scene (left of the colour-bar strip): the dark grey outline of the box, and not one
+  // coloured pixel (a sphere, drawn from the colour map, would be).
+  int outline = 0, coloured = 0;
+  for (int y = 0; y < 150; ++y)
+    for (int x = 0; x < int(0.8 * 200); ++x) {
+      const auto c = vizt::pixel(img, x, y);
+      const double hi = std::max({c[0], c[1], c[2]}), lo = std::min({c[0], c[1], c[2]});
+      if (hi - lo > 0.1)
+        ++coloured;
+      else if (hi < 0.5)
+        ++outline;
+    }
+  INFO("outline pixels " << outline << ", coloured " << coloured);
+  CHECK(outline > 100);
+  CHECK(coloured == 0);
 }
 
 TEST_CASE("colour-bar labels: distinct and round for any range, one value for a constant",

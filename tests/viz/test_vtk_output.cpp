@@ -242,7 +242,11 @@ TEST_CASE(".pvd series: parses and lists every frame with its time", "[vtk]") {
     CHECK(std::string(ds->GetAttribute("file")) ==
           "frames/particles_00000" + std::to_string(k) + ".vtp");
   }
-  CHECK(viz::format_double(1e-3) == "0.001");
+  // Times in their shortest round-trip form, not 0.0010000000000000000208.
+  std::ifstream in(path);
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  CHECK(text.find("timestep=\"0.001\"") != std::string::npos);
+  CHECK(text.find("timestep=\"0.0020000000000000005\"") != std::string::npos);
 }
 
 TEST_CASE("read_vtp: missing or damaged files are input errors naming the file", "[vtk]") {
