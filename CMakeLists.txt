@@ -39,6 +39,7 @@ find_package(CLI11 REQUIRED)
 find_package(OpenMP)
 
 add_subdirectory(sim)
+add_subdirectory(voronoi)
 add_subdirectory(campaign)
 if(EXISTS ${PROJECT_SOURCE_DIR}/viz/CMakeLists.txt)
   add_subdirectory(viz)

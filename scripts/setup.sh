@@ -10,7 +10,7 @@ set -euo pipefail
 packages=(
   build-essential cmake git pkg-config
   libeigen3-dev libcli11-dev catch2 libtomlplusplus-dev nlohmann-json3-dev
-  libvtk9-dev libosmesa6-dev libexpat1-dev
+  libvtk9-dev libosmesa6-dev libexpat1-dev voro++-dev
 )
 for arg in "$@"; do
   case "$arg" in

@@ -54,7 +54,7 @@ TEST_CASE("setup.sh: not root, with and without sudo", "[setup]") {
     CHECK(r.code == 1);
     CHECK(r.output.find("no sudo") != std::string::npos);
     CHECK(r.output.find("apt-get install --no-install-recommends") != std::string::npos);
-    for (const char* p : {"libvtk9-dev", "libosmesa6-dev", "catch2", "libexpat1-dev"})
+    for (const char* p : {"libvtk9-dev", "libosmesa6-dev", "catch2", "libexpat1-dev", "voro++-dev"})
       CHECK(r.output.find(p) != std::string::npos);
     CHECK(r.output.find("clang") == std::string::npos);  // only with --fuzz
   }
