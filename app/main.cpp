@@ -22,6 +22,7 @@
 #include "sim/state_io.hpp"
 #include "viz/report_figures.hpp"
 #include "viz/viz.hpp"
+#include "voronoi/voronoi.hpp"
 
 namespace {
 
@@ -317,7 +318,7 @@ int cmd_run(const RunRequest& req) {
   observers.add(&console);
   observers.add(&timeseries);
   observers.add(outputs.get());
-  observers.add(&fresh);  // last: after the first frame and sample were written
+  observers.add(&fresh);      // last: after the first frame and sample were written
   const StopSignals signals;  // before the first line printed, which may find stdout closed
   {
     char buf[256];
@@ -374,10 +375,15 @@ int cmd_run(const RunRequest& req) {
   const analysis::Analysis* plotted = viz::final_analysis(*outputs);
   const analysis::Analysis an =
       plotted ? *plotted : analysis::analyze(sys.state(), &res.final_contacts, sys.params().box);
+  const voronoi::Voronoi* tessellated = viz::final_voronoi(*outputs);
+  const voronoi::Voronoi cells =
+      tessellated ? *tessellated : voronoi::analyze(sys.state(), sys.params().box);
   analysis::write_analysis_csvs(an, out / "analysis");
+  voronoi::write_csv(out / "analysis" / "voronoi.csv", sys.state(), cells);
   nlohmann::json summary = run_summary(scene, bed, sys, res);
   summary["run"]["run_id"] = p.run_id;
   summary["analysis"] = analysis::to_json(an);
+  summary["analysis"]["voronoi"] = voronoi::to_json(cells);
   write_file_atomic(out / "summary.json", summary.dump(2) + "\n");
   char buf[256];
   std::snprintf(buf, sizeof buf, "stopped: %s (%s); %lld steps in %.1f s, %.3g particle-steps/s",
@@ -454,16 +460,24 @@ int cmd_analyze(const std::string& state, bool json, const std::string& box_arg,
     throw InputError(state + ": expected a state CSV (.csv) or a particle frame (.vtp)");
   const StateContext ctx = state_context(path, box_arg, density, frame);
   analysis::Analysis an;
+  State s;
+  Box box;
   if (frame) {
     const viz::Frame fr = viz::read_frame(path, ctx.density > 0 ? ctx.density : 1.0);
-    an = analysis::analyze(fr.state, fr.has_contacts ? &fr.contacts : nullptr,
-                           box_arg.empty() ? fr.box : ctx.box);
+    box = box_arg.empty() ? fr.box : ctx.box;
+    an = analysis::analyze(fr.state, fr.has_contacts ? &fr.contacts : nullptr, box);
+    s = fr.state;
   } else {
-    an = analysis::analyze_state_csv(path, ctx.density, ctx.box);
+    box = ctx.box;
+    an = analysis::analyze_state_csv(path, ctx.density, box);
+    s = read_state_csv(path, ctx.density);
   }
-  const nlohmann::json j = analysis::to_json(an);
+  const voronoi::Voronoi cells = voronoi::analyze(s, box);
+  nlohmann::json j = analysis::to_json(an);
+  j["voronoi"] = voronoi::to_json(cells);
   if (!out_dir.empty()) {
     analysis::write_analysis_csvs(an, out_dir);
+    voronoi::write_csv(std::filesystem::path(out_dir) / "voronoi.csv", s, cells);
     write_file_atomic(std::filesystem::path(out_dir) / "analysis.json", j.dump(2) + "\n");
   }
   if (json) {
@@ -486,7 +500,10 @@ int cmd_analyze(const std::string& state, bool json, const std::string& box_arg,
             << num(j["coordination"]["mean_touching"]) << "\n"
             << "  net contact force mean |F| " << num(j["net_contact_force"]["mean_magnitude"])
             << " N\n"
-            << "  pair normal force mean " << num(j["contact_force"]["mean_normal"]) << " N\n";
+            << "  pair normal force mean " << num(j["contact_force"]["mean_normal"]) << " N\n"
+            << "  local solid fraction (radical Voronoi) mean " << num(j["voronoi"]["mean"])
+            << ", std " << num(j["voronoi"]["std"]) << ", core " << num(j["voronoi"]["mean_core"])
+            << "\n";
   if (j.contains("note")) std::cout << "  note: " << j["note"].get<std::string>() << "\n";
   return kOk;
 }

@@ -526,6 +526,19 @@ TEST_CASE("cli: analyze recomputes a run's analysis from its final state", "[cli
   // The CSV keeps 17 digits, so the net contact force survives the round trip.
   CHECK(j["net_contact_force"]["mean_magnitude"].get<double>() ==
         Approx(live["net_contact_force"]["mean_magnitude"].get<double>()).epsilon(1e-12));
+  // The radical Voronoi cells: one per particle, the same from the CSV as in the run.
+  const auto& cells = live["voronoi"];
+  REQUIRE(cells["mean"].is_number());
+  CHECK(cells["cells"] == live["particles"]);
+  CHECK(cells["mean"].get<double>() > 0);
+  CHECK(cells["mean"].get<double>() < 1);  // each sphere (overlaps aside) inside its cell
+  CHECK(j["voronoi"]["mean"].get<double>() == cells["mean"].get<double>());
+  CHECK(j["voronoi"]["mean_core"] == cells["mean_core"]);
+  const std::string csv = slurp(d / "a" / "analysis" / "voronoi.csv");
+  CHECK(csv.rfind("id,x_m,y_m,z_m,radius_m,cell_volume_m3,local_solid_fraction,core\n", 0) == 0);
+  CHECK(std::count(csv.begin(), csv.end(), '\n') == 1 + live["particles"].get<long>());
+  const Result text = cohpack("analyze " + (d / "a" / "final_state.csv").string());
+  CHECK(text.output.find("local solid fraction (radical Voronoi) mean ") != std::string::npos);
   // Without the run folder the box must be given.
   fs::copy_file(d / "a" / "final_state.csv", d / "lone.csv");
   const Result lone = cohpack("analyze " + (d / "lone.csv").string());
@@ -670,6 +683,7 @@ TEST_CASE("cli: analyze a saved .vtp frame gives the run's own numbers, pair for
   CHECK(j["porosity"]["bulk"].get<double>() == live["porosity"]["bulk"].get<double>());
   CHECK(j["coordination"]["mean"].get<double>() == live["coordination"]["mean"].get<double>());
   CHECK(j["contact_force"]["count"] == live["contact_force"]["count"]);
+  CHECK(j["voronoi"]["mean"].get<double>() == live["voronoi"]["mean"].get<double>());
   REQUIRE(live["contact_force"]["mean_normal"].is_number());
   CHECK(j["contact_force"]["mean_normal"].get<double>() ==
         Approx(live["contact_force"]["mean_normal"].get<double>()).epsilon(1e-12));

@@ -1,5 +1,5 @@
 # viz/: VTK output (frames, .pvd series, box), headless OSMesa renders and plots of a run.
-# Depends on sim/ and on Debian's VTK 9.1 (libvtk9-dev) + libOSMesa (libosmesa6-dev).
+# Depends on sim/, voronoi/ and on Debian's VTK 9.1 (libvtk9-dev) + libOSMesa (libosmesa6-dev).
 
 # Debian's VTK-targets.cmake declares VTK::mpi with a link interface of MPI::MPI_C, and
 # find_package(VTK) fails at generate time unless that target exists. FindMPI's C component
@@ -53,8 +53,9 @@ target_compile_features(cohpack_viz PUBLIC cxx_std_20)  # std::span in the heade
 target_include_directories(cohpack_viz SYSTEM PRIVATE ${COHPACK_OSMESA_INCLUDE_DIR})
 target_link_libraries(cohpack_viz
   # PUBLIC: the headers use vtkSmartPointer/vtkPolyData/vtkImageData; tests read .vtp and .png.
-  # cohpack_campaign: report_figures draws the report's figure plans.
-  PUBLIC cohpack_sim cohpack_campaign VTK::CommonCore VTK::CommonDataModel VTK::IOXML VTK::IOImage
+  # cohpack_campaign: report_figures draws the report's figure plans; cohpack_voronoi: the local
+  # solid fraction of the frames and its plot (voronoi.hpp in viz.hpp and plots.hpp).
+  PUBLIC cohpack_sim cohpack_voronoi cohpack_campaign VTK::CommonCore VTK::CommonDataModel VTK::IOXML VTK::IOImage
   PRIVATE VTK::CommonExecutionModel VTK::FiltersSources
     VTK::RenderingCore VTK::RenderingOpenGL2 VTK::RenderingAnnotation VTK::RenderingFreeType
     VTK::RenderingContext2D VTK::RenderingContextOpenGL2 VTK::ChartsCore VTK::ViewsContext2D

@@ -13,6 +13,7 @@
 #include "viz/render.hpp"
 #include "viz/viz.hpp"
 #include "viz/vtk_output.hpp"
+#include "voronoi/voronoi.hpp"
 
 namespace cohpack::viz {
 
@@ -79,11 +80,17 @@ class OutputObserver : public RunObserver {
           analysis::coordination_numbers(state, analysis::AnalysisOptions{}.critical_factor);
     }
 
+    // The radical Voronoi cells: the local solid fraction of every particle frame, and at the
+    // final frame the statistics for summary.json and the plot.
+    std::optional<voronoi::Voronoi> cells;
+    if (need_particles || snap.final) cells = voronoi::analyze(state, snap.box);
+
     vtkSmartPointer<vtkPolyData> particles;
     if (need_particles) {
       const analysis::ParticleStress stress =
           full ? full->stress : analysis::particle_stress(state, contacts);
-      particles = particles_polydata(state, coordination, snap.time, snap.box, &stress);
+      particles = particles_polydata(state, coordination, snap.time, snap.box, &stress,
+                                     cells->local_solid_fraction);
     }
     if (cfg_.frames) {
       const std::string rel = "frames/" + numbered("particles", snap.frame) + ".vtp";
@@ -134,10 +141,15 @@ class OutputObserver : public RunObserver {
       }
     }
 
-    if (snap.final && full) write_analysis_plots(*full, out_ / "plots");
+    if (snap.final) final_voronoi_ = std::move(cells);
+    if (snap.final && full) {
+      write_analysis_plots(*full, out_ / "plots");
+      write_local_solid_fraction_plot(*final_voronoi_, out_ / "plots");
+    }
   }
 
   const std::optional<analysis::Analysis>& final_analysis() const { return final_; }
+  const std::optional<voronoi::Voronoi>& final_voronoi() const { return final_voronoi_; }
 
  private:
   void start(const Snapshot& snap, bool series) {
@@ -160,6 +172,7 @@ class OutputObserver : public RunObserver {
   std::vector<std::string> cameras_;  // the camera presets of cfg_.views, in order
   bool cut_view_ = false;             // cfg_.views holds "cut"
   std::optional<analysis::Analysis> final_;
+  std::optional<voronoi::Voronoi> final_voronoi_;
   std::string run_name_;
   std::filesystem::path out_;
   PvdSeries particles_pvd_, contacts_pvd_;
@@ -171,6 +184,11 @@ class OutputObserver : public RunObserver {
 const analysis::Analysis* final_analysis(const RunObserver& observer) {
   const auto* o = dynamic_cast<const OutputObserver*>(&observer);
   return o && o->final_analysis() ? &*o->final_analysis() : nullptr;
+}
+
+const voronoi::Voronoi* final_voronoi(const RunObserver& observer) {
+  const auto* o = dynamic_cast<const OutputObserver*>(&observer);
+  return o && o->final_voronoi() ? &*o->final_voronoi() : nullptr;
 }
 
 void check_frames_resumable(const Scene& scene, const std::filesystem::path& out_dir,

@@ -351,4 +351,55 @@ void write_analysis_plots(const analysis::Analysis& a, const std::filesystem::pa
   }
 }
 
+void write_local_solid_fraction_plot(const voronoi::Voronoi& v, const std::filesystem::path& dir,
+                                     int width, int height) {
+  ensure_directory(dir);
+  const analysis::Histogram& h = v.histogram;
+  PlotSeries bars;
+  bars.label = "particles";
+  bars.bars = true;
+  const std::vector<double> centres = h.centres();
+  double top = 0, x_max = 0.8;  // the axis to 0.8 (FCC's 0.74 in view), or further if needed
+  for (std::size_t k = 0; k < h.bins(); ++k) {
+    bars.x.push_back(centres[k]);
+    bars.y.push_back(double(h.counts[k]));
+    top = std::max(top, double(h.counts[k]));
+    if (h.counts[k] > 0) x_max = std::max(x_max, h.edges[k + 1]);
+  }
+  bars.bar_width = h.bins() > 0 ? h.edges[1] - h.edges[0] : 1.0;
+  PlotSpec p;
+  p.title = "Local solid fraction (radical Voronoi cells)";
+  p.series.push_back(std::move(bars));
+  // The means as vertical lines over the bars.
+  const auto mark = [&](const std::optional<double>& x, std::string label, std::size_t colour) {
+    if (!x) return;
+    PlotSeries s;
+    s.label = std::move(label);
+    s.x = {*x, *x};
+    s.y = {0.0, top};
+    s.dashed = true;
+    s.color = palette_color(colour);
+    p.series.push_back(std::move(s));
+  };
+  char label[64];
+  std::snprintf(label, sizeof label, "mean %.4f", v.mean.value_or(0));
+  mark(v.mean, label, 1);
+  std::snprintf(label, sizeof label, "mean of the core %.4f", v.mean_core.value_or(0));
+  mark(v.mean_core, label, 2);
+  char note[256];
+  std::snprintf(note, sizeof note,
+                "%zu of %zu particles; the cells fill the box up to the highest top, z = %.3g mm\n"
+                "core: %zu particles centred in the porosity core box%s",
+                v.cells.with_cell, v.cells.volume.size(), v.container.bounds.hi.z() * 1e3,
+                v.core_particles, v.core.empty() ? " (empty)" : "");
+  p.note = note;
+  p.x_title = "local solid fraction V_sphere / V_cell [-]";
+  p.y_title = "number of particles";
+  p.x_range = std::pair{0.0, x_max};
+  p.width = width;
+  p.height = height;
+  analysis::write_histogram_csv(dir / "local_solid_fraction.csv", h, "local_solid_fraction");
+  write_plot(p, dir / "local_solid_fraction.png");
+}
+
 }  // namespace cohpack::viz

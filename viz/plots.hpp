@@ -12,6 +12,7 @@
 #include <vtkSmartPointer.h>
 
 #include "sim/analysis.hpp"
+#include "voronoi/voronoi.hpp"
 
 class vtkImageData;
 
@@ -62,5 +63,11 @@ std::pair<double, std::string> scaled_unit(double max_abs, const std::string& un
 // (P(f/<f>) of the compressive net normal forces, log y). Throws OutputError.
 void write_analysis_plots(const analysis::Analysis& a, const std::filesystem::path& dir,
                           int width = 1000, int height = 700);
+
+// local_solid_fraction.png/.csv into `dir` (created): the histogram of the particles' local solid
+// fraction (radical Voronoi cells) with its mean over all particles and over the core. Throws
+// OutputError.
+void write_local_solid_fraction_plot(const voronoi::Voronoi& v, const std::filesystem::path& dir,
+                                     int width = 1000, int height = 700);
 
 }  // namespace cohpack::viz

@@ -9,6 +9,7 @@
 #include "sim/analysis.hpp"
 #include "sim/run.hpp"
 #include "sim/scene.hpp"
+#include "voronoi/voronoi.hpp"
 
 namespace cohpack::viz {
 
@@ -20,7 +21,8 @@ namespace cohpack::viz {
 //   frame; the first camera of [output] views under those names, the others as
 //   ..._<view>.png; at the final frame renders/force_network.png, and renders/cut.png when
 //   views holds "cut"                            ([output] snapshots, color_by, image size)
-//   plots/{rdf,force_distribution,coordination}.{png,csv} at the final frame  ([output] plots)
+//   plots/{rdf,force_distribution,coordination,porosity_profile,contact_force_pdf,
+//   local_solid_fraction}.{png,csv} at the final frame  ([output] plots)
 // The .pvd files are rewritten atomically after every frame, so a run stopped at any moment
 // leaves valid series (color_by and views are the loader's to validate: sim/scene.cpp); on_frame
 // throws OutputError when a file cannot be written.
@@ -38,6 +40,9 @@ void check_frames_resumable(const Scene& scene, const std::filesystem::path& out
 // observer): reuse it, e.g. analysis::to_json(*a) for summary.json, rather than analysing the
 // final state twice (analyze() takes seconds for a 4500-particle bed).
 const analysis::Analysis* final_analysis(const RunObserver& output_observer);
+// The same for the radical Voronoi cells of the final frame (voronoi::analyze; made at the final
+// frame whatever the outputs; nullptr before it or for another observer).
+const voronoi::Voronoi* final_voronoi(const RunObserver& output_observer);
 
 // A vertical plane through the bed for the cut-away view: axis = fraction x the box length
 // along x or y. The spheres whose centre lies in front of it (x > plane for an x cut, y < plane

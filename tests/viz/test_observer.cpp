@@ -1,7 +1,9 @@
 // The run observer: the files of a run, the output keys, a killed run's valid series, the
-// coordination array and the plots' CSVs against sim/analysis.
+// coordination and local solid fraction arrays and the plots' CSVs against sim/analysis and
+// voronoi/.
 #include <catch2/catch.hpp>
 #include <fstream>
+#include <numbers>
 #include <sstream>
 
 #include <vtkDataArray.h>
@@ -127,6 +129,9 @@ TEST_CASE("observer: a whole run's files, series and plots", "[observer]") {
     const analysis::Analysis* a = viz::final_analysis(*obs);
     REQUIRE(a);
     CHECK(a->particles == run.state.size());
+    const voronoi::Voronoi* v = viz::final_voronoi(*obs);
+    REQUIRE(v);
+    CHECK(v->cells.with_cell == run.state.size());
   }
   for (const char* f : {"particles.pvd",
                         "contacts.pvd",
@@ -151,15 +156,17 @@ TEST_CASE("observer: a whole run's files, series and plots", "[observer]") {
                         "plots/porosity_profile.png",
                         "plots/porosity_profile.csv",
                         "plots/contact_force_pdf.png",
-                        "plots/contact_force_pdf.csv"}) {
+                        "plots/contact_force_pdf.csv",
+                        "plots/local_solid_fraction.png",
+                        "plots/local_solid_fraction.csv"}) {
     INFO(f);
     CHECK(fs::exists(out / f));
   }
   CHECK_FALSE(fs::exists(out / "renders/frame_000001.png"));
   CHECK_FALSE(fs::exists(out / "renders/cut.png"));  // not in views
   CHECK(not_blank(out / "renders/final.png", 320, 240));
-  for (const char* p :
-       {"rdf", "force_distribution", "coordination", "porosity_profile", "contact_force_pdf"}) {
+  for (const char* p : {"rdf", "force_distribution", "coordination", "porosity_profile",
+                        "contact_force_pdf", "local_solid_fraction"}) {
     INFO(p);
     CHECK(not_blank(out / "plots" / (std::string(p) + ".png"), 1000, 700));
   }
@@ -195,6 +202,23 @@ TEST_CASE("observer: a whole run's files, series and plots", "[observer]") {
     CHECK(coord->GetTuple1(vtkIdType(i)) == expected[i]);
   CHECK(expected[5] == 0);
   CHECK(expected[0] == 3);  // a corner on the floor: 3 neighbours (walls not counted)
+
+  // The frame's local solid fraction is voronoi/'s. The container reaches up to the lifted
+  // particle's top; a floor particle of the lattice away from the gap it left keeps the cube
+  // 2R x 2R x 2R between the floor and the layer above: pi/6.
+  vtkDataArray* phi = r->GetOutput()->GetPointData()->GetArray("local_solid_fraction");
+  REQUIRE(phi);
+  const voronoi::Voronoi cells = voronoi::analyze(run.state, run.box);
+  REQUIRE(phi->GetNumberOfTuples() == vtkIdType(run.state.size()));
+  for (std::size_t i = 0; i < run.state.size(); ++i)
+    CHECK(phi->GetTuple1(vtkIdType(i)) == cells.local_solid_fraction[i]);
+  const std::size_t floor_particle = 3 + 6 * 3;  // (3, 3, 0)
+  REQUIRE(run.state.x[floor_particle].z() == Approx(5e-5));
+  CHECK(phi->GetTuple1(vtkIdType(floor_particle)) == Approx(std::numbers::pi / 6).epsilon(1e-12));
+  const auto phi_rows = read_csv(out / "plots/local_solid_fraction.csv");
+  REQUIRE(phi_rows.size() == cells.histogram.bins());
+  for (std::size_t k = 0; k < phi_rows.size(); ++k)
+    CHECK(phi_rows[k][3] == double(cells.histogram.counts[k]));
 
   // The CSVs beside the plots hold the analysis numbers.
   const analysis::Analysis a = analysis::analyze(run.state, &run.contacts, run.box);

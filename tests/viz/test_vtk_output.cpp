@@ -1,6 +1,7 @@
 // VTK frames read back with vtkXMLPolyDataReader: every array with the right values; contacts,
 // box, .pvd series; the file format (inline base64, zlib; or raw appended on request); read errors.
 #include <catch2/catch.hpp>
+#include <cmath>
 #include <fstream>
 #include <sstream>
 
@@ -125,6 +126,39 @@ TEST_CASE("particle frame: every point array read back with its values", "[vtk]"
   for ([[maybe_unused]] const auto& e : std::filesystem::directory_iterator(file.parent_path()))
     ++files;
   CHECK(files == 1);
+}
+
+TEST_CASE("particle frame: stress and local solid fraction when given, else 0 and NaN", "[vtk]") {
+  TempDir tmp;
+  const State s = known_state();
+  const Box box{6e-4, 5e-4, 7e-4};
+  analysis::ParticleStress st;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    Eigen::Matrix3d m;
+    m << 1, 2, 3, 4, 5, 6, 7, 8, 9;
+    st.sigma.push_back(double(i + 1) * m);
+    st.pressure.push_back(-5.0 * double(i + 1));
+    st.contact_force_sum.push_back(1e-6 * double(i));
+  }
+  const std::vector<double> phi = {0.52, 0.61, std::nan("")};
+  viz::write_vtp(viz::particles_polydata(s, {}, 0, box, &st, phi), tmp / "given.vtp");
+  viz::write_vtp(viz::particles_polydata(s, {}, 0, box), tmp / "absent.vtp");
+  const auto given = read_back(tmp / "given.vtp"), absent = read_back(tmp / "absent.vtp");
+  const auto val = [](vtkPolyData* pd, const char* name, vtkIdType i, int c = 0) {
+    return pd->GetPointData()->GetArray(name)->GetComponent(i, c);
+  };
+  CHECK(val(given, "stress", 1, 5) == 12);  // sigma_yz of particle 1: 2 x 6 (row-major)
+  CHECK(val(given, "stress", 2, 6) == 21);  // sigma_zx of particle 2: 3 x 7
+  CHECK(val(given, "pressure", 2) == -15);
+  CHECK(val(given, "contact_force_sum", 1) == 1e-6);
+  CHECK(val(given, "local_solid_fraction", 0) == 0.52);
+  CHECK(val(given, "local_solid_fraction", 1) == 0.61);
+  CHECK(std::isnan(val(given, "local_solid_fraction", 2)));  // a particle without a cell
+  for (vtkIdType i = 0; i < 3; ++i) {
+    CHECK(val(absent, "stress", i, 4) == 0);
+    CHECK(val(absent, "pressure", i) == 0);
+    CHECK(std::isnan(val(absent, "local_solid_fraction", i)));
+  }
 }
 
 TEST_CASE("size classes: ranks of few distinct radii, else five radius bins", "[vtk]") {
