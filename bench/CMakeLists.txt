@@ -6,3 +6,8 @@ set_target_properties(bench_step PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_B
 add_executable(bench_vtk_encoding bench_vtk_encoding.cpp)
 target_link_libraries(bench_vtk_encoding PRIVATE cohpack_viz)
 set_target_properties(bench_vtk_encoding PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
+
+add_executable(bench_voronoi bench_voronoi.cpp)
+target_link_libraries(bench_voronoi PRIVATE cohpack_voronoi)
+target_compile_definitions(bench_voronoi PRIVATE COHPACK_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+set_target_properties(bench_voronoi PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
