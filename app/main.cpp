@@ -373,7 +373,9 @@ int cmd_run(const RunRequest& req) {
   // The plots were made from the final frame's analysis; reuse it rather than analyse twice.
   const analysis::Analysis* plotted = viz::final_analysis(*outputs);
   const analysis::Analysis an =
-      plotted ? *plotted : analysis::analyze(sys.state(), &res.final_contacts, sys.params().box);
+      plotted ? *plotted
+              : analysis::analyze(sys.state(), &res.final_contacts, sys.params().box,
+                                  analysis::run_analysis_options(sys.params()));
   analysis::write_analysis_csvs(an, out / "analysis");
   nlohmann::json summary = run_summary(scene, bed, sys, res);
   summary["run"]["run_id"] = p.run_id;
@@ -396,10 +398,13 @@ int cmd_run(const RunRequest& req) {
   }
 }
 
-// The bed box and density of a saved state: --box/--density, else the run folder's summary.json.
+// The bed box and density of a saved state: --box/--density, else the run folder's summary.json;
+// gravity and the wall friction from summary.json only (unknown without it).
 struct StateContext {
   Box box;
   double density = 0;
+  std::optional<Vec3> gravity;
+  std::optional<double> friction;
 };
 
 StateContext state_context(const std::filesystem::path& state, const std::string& box_arg,
@@ -442,24 +447,55 @@ StateContext state_context(const std::filesystem::path& state, const std::string
   else
     throw InputError(state.string() + ": no particle density: pass --density (no summary.json in " +
                      state.parent_path().string() + ")");
+  if (summary.contains("inputs")) {
+    const nlohmann::json& in = summary["inputs"];
+    try {
+      if (in.contains("gravity") && in["gravity"].contains("g")) {
+        const auto& g = in["gravity"]["g"];
+        ctx.gravity = Vec3(g.at(0).get<double>(), g.at(1).get<double>(), g.at(2).get<double>());
+      }
+      if (in.contains("material") && in["material"].contains("friction"))
+        ctx.friction = in["material"]["friction"].get<double>();
+    } catch (const nlohmann::json::exception& e) {
+      throw InputError(summary_file.string() + ": inputs.gravity.g or inputs.material.friction " +
+                       "is not what a run writes (" + e.what() + ")");
+    }
+  }
   return ctx;
 }
 
-int cmd_analyze(const std::string& state, bool json, const std::string& box_arg, double density,
-                const std::string& out_dir) {
+struct AnalyzeRequest {
+  std::string state, box, out_dir;
+  bool json = false;
+  double density = 0;
+  int rattler_min_contacts = 1;
+  bool rattlers_recursive = false;
+};
+
+int cmd_analyze(const AnalyzeRequest& req) {
+  const std::string& state = req.state;
+  const std::string& box_arg = req.box;
+  const std::string& out_dir = req.out_dir;
+  const bool json = req.json;
+  const double density = req.density;
   const std::filesystem::path path(state);
   if (!std::filesystem::is_regular_file(path)) throw InputError(state + ": no such state file");
   const bool frame = path.extension() == ".vtp";
   if (!frame && path.extension() != ".csv")
     throw InputError(state + ": expected a state CSV (.csv) or a particle frame (.vtp)");
   const StateContext ctx = state_context(path, box_arg, density, frame);
+  analysis::AnalysisOptions options;
+  options.rattlers.min_contacts = req.rattler_min_contacts;
+  options.rattlers.recursive = req.rattlers_recursive;
+  if (ctx.density > 0) options.gravity = ctx.gravity;  // the weights need real masses
+  options.wall_friction = ctx.friction;
   analysis::Analysis an;
   if (frame) {
     const viz::Frame fr = viz::read_frame(path, ctx.density > 0 ? ctx.density : 1.0);
     an = analysis::analyze(fr.state, fr.has_contacts ? &fr.contacts : nullptr,
-                           box_arg.empty() ? fr.box : ctx.box);
+                           box_arg.empty() ? fr.box : ctx.box, options);
   } else {
-    an = analysis::analyze_state_csv(path, ctx.density, ctx.box);
+    an = analysis::analyze_state_csv(path, ctx.density, ctx.box, options);
   }
   const nlohmann::json j = analysis::to_json(an);
   if (!out_dir.empty()) {
@@ -487,6 +523,44 @@ int cmd_analyze(const std::string& state, bool json, const std::string& box_arg,
             << "  net contact force mean |F| " << num(j["net_contact_force"]["mean_magnitude"])
             << " N\n"
             << "  pair normal force mean " << num(j["contact_force"]["mean_normal"]) << " N\n";
+  const nlohmann::json& c = j["coordination"];
+  std::cout << "  rattlers " << num(c["rattler_fraction"]) << " of the particles (fewer than "
+            << c["rattler_rule"]["min_contacts"].get<int>() << " force-bearing contacts"
+            << (c["rattler_rule"]["recursive"].get<bool>() ? ", recursive" : "")
+            << "), coordination without them " << num(c["mean_without_rattlers"]) << "\n";
+  if (c["rattler_fraction_below"].is_object())
+    std::cout << "  fewer than 1, 2, 4 force-bearing contacts: "
+              << num(c["rattler_fraction_below"]["1"]) << ", "
+              << num(c["rattler_fraction_below"]["2"]) << ", "
+              << num(c["rattler_fraction_below"]["4"]) << "\n";
+  const nlohmann::json& fab = j["fabric"];
+  std::cout << "  fabric <n n> diagonal " << num(fab["tensor"][0][0]) << ", "
+            << num(fab["tensor"][1][1]) << ", " << num(fab["tensor"][2][2]) << ", anisotropy "
+            << num(fab["anisotropy"]) << " (" << fab["contacts"].get<std::size_t>() << " "
+            << fab["source"].get<std::string>() << " pairs)\n";
+  if (j["walls"].is_object()) {
+    const nlohmann::json& w = j["walls"];
+    std::cout << "  wall loads [N]:";
+    for (const char* name : analysis::kWallNames) {
+      const nlohmann::json& f = w["force"][name];
+      std::cout << " " << name << " (" << num(f[0]) << ", " << num(f[1]) << ", " << num(f[2])
+                << ")";
+    }
+    std::cout << "\n  floor load / weight " << num(w["floor_load_over_weight"])
+              << ", side walls' / weight " << num(w["side_load_over_weight"]) << "\n";
+  } else {
+    std::cout << "  wall loads n/a (no contact data)\n";
+  }
+  if (j["force_balance"].is_object())
+    std::cout << "  force balance sum |F_i + m_i g| " << num(j["force_balance"]["residual"])
+              << " N, " << num(j["force_balance"]["relative"]) << " of the weight\n";
+  else
+    std::cout << "  force balance n/a (needs the net forces, density and gravity)\n";
+  if (j.contains("stress") && j["stress"].contains("profile")) {
+    const nlohmann::json& p = j["stress"]["profile"];
+    std::cout << "  stress profile: " << p["slices"].get<std::size_t>() << " slices, Janssen K "
+              << num(p["janssen_k"]) << " (lambda " << num(p["janssen_lambda"]) << " 1/m)\n";
+  }
   if (j.contains("note")) std::cout << "  note: " << j["note"].get<std::string>() << "\n";
   return kOk;
 }
@@ -615,7 +689,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.set_version_flag("--version", "cohpack 0.1");
 
-  std::string scene_file, out_dir;
+  std::string scene_file;
   std::vector<std::string> sets;
 
   CLI::App* run = app.add_subcommand("run", "run a scene: settle the bed and write its outputs");
@@ -683,20 +757,28 @@ int main(int argc, char** argv) {
   render->add_option("--size", size, "image size WxH (default 1200x900)");
   render->add_option("-o,--out", png_out, "output PNG")->required();
 
-  std::string state_file, box_arg;
-  bool as_json = false;
-  double density = 0;
+  AnalyzeRequest analyze_req;
   CLI::App* analyze =
       app.add_subcommand("analyze", "porosity, coordination, RDF and forces of a saved state");
   analyze
-      ->add_option("state", state_file,
+      ->add_option("state", analyze_req.state,
                    "a state CSV (OUT/final_state.csv) or a frame (OUT/frames/particles_N.vtp)")
       ->required();
-  analyze->add_flag("--json", as_json, "print the analysis as JSON");
-  analyze->add_option("--box", box_arg, "box lx,ly,lz in m (default: the run's summary.json)");
-  analyze->add_option("--density", density, "particle density in kg/m^3 (default: the run's)")
+  analyze->add_flag("--json", analyze_req.json, "print the analysis as JSON");
+  analyze->add_option("--box", analyze_req.box,
+                      "box lx,ly,lz in m (default: the run's summary.json)");
+  analyze
+      ->add_option("--density", analyze_req.density,
+                   "particle density in kg/m^3 (default: the run's)")
       ->check(CLI::PositiveNumber);
-  analyze->add_option("--out,-o", out_dir, "also write the CSVs and analysis.json here");
+  analyze->add_option("--out,-o", analyze_req.out_dir,
+                      "also write the CSVs and analysis.json here");
+  analyze
+      ->add_option("--rattler-contacts", analyze_req.rattler_min_contacts,
+                   "a rattler has fewer force-bearing contacts than this (default 1)")
+      ->check(CLI::Range(1, 1000));
+  analyze->add_flag("--rattlers-recursive", analyze_req.rattlers_recursive,
+                    "take the rattlers out and recount their partners until none is new");
 
   ReportRequest report_req;
   CLI::App* report_cmd = add_report_command(app, report_req);
@@ -720,7 +802,7 @@ int main(int argc, char** argv) {
     if (*report_cmd) return cmd_report(report_req);
     if (*sweep_cmd) return cmd_sweep(sweep_req);
     if (*check) return cmd_check(scene_file, sets, allow_large_dt);
-    if (*analyze) return cmd_analyze(state_file, as_json, box_arg, density, out_dir);
+    if (*analyze) return cmd_analyze(analyze_req);
     if (*render) {
       const auto [w, h] = viz::parse_image_size(size);
       viz::FrameView view;

@@ -602,7 +602,257 @@ Histogram normalised_histogram(const std::vector<double>& f, std::size_t bins, d
 }
 
 // ---------------------------------------------------------------------------------------------
+// Rattlers, wall loads, fabric, force balance, stress profile
+
+Rattlers find_rattlers(const State& s, const std::vector<ContactRecord>& contacts,
+                       const RattlerRule& rule) {
+  Rattlers out;
+  const std::size_t N = s.size();
+  out.force_bearing.assign(N, 0);
+  out.rattler.assign(N, 0);
+  double sum = 0;
+  std::size_t touching = 0;
+  for (const ContactRecord& c : contacts)
+    if (c.d > 0) {
+      sum += std::abs(c.F_n - c.F_coh);
+      ++touching;
+    }
+  out.threshold = touching ? rule.force_fraction * sum / double(touching) : 0.0;
+  std::vector<std::vector<std::uint32_t>> partners(rule.recursive ? N : 0);
+  for (const ContactRecord& c : contacts) {
+    if (!(c.d > 0) || !(std::abs(c.F_n - c.F_coh) > out.threshold)) continue;
+    if (c.i >= N || (c.j >= 0 && std::size_t(c.j) >= N)) continue;  // a stray record
+    ++out.force_bearing[c.i];
+    if (c.j < 0) continue;
+    const auto j = std::uint32_t(c.j);
+    ++out.force_bearing[j];
+    if (rule.recursive) {
+      partners[c.i].push_back(j);
+      partners[j].push_back(c.i);
+    }
+  }
+  std::vector<int> left = out.force_bearing;  // the removal counts down a copy
+  std::vector<std::uint32_t> removed;
+  for (std::size_t i = 0; i < N; ++i)
+    if (left[i] < rule.min_contacts) {
+      out.rattler[i] = 1;
+      removed.push_back(std::uint32_t(i));
+    }
+  if (rule.recursive)
+    while (!removed.empty()) {
+      const std::uint32_t i = removed.back();
+      removed.pop_back();
+      for (const std::uint32_t j : partners[i])
+        if (!out.rattler[j] && --left[j] < rule.min_contacts) {
+          out.rattler[j] = 1;
+          removed.push_back(j);
+        }
+    }
+  out.count = std::size_t(std::count(out.rattler.begin(), out.rattler.end(), std::uint8_t(1)));
+  out.fraction = N ? double(out.count) / double(N) : 0.0;
+  return out;
+}
+
+WallForces zero_wall_forces() {
+  WallForces w;
+  w.fill(Vec3::Zero());
+  return w;
+}
+
+WallForces wall_forces(const std::vector<ContactRecord>& contacts) {
+  WallForces w = zero_wall_forces();
+  for (const ContactRecord& c : contacts) {
+    if (c.j >= 0) continue;
+    const std::int32_t k = -1 - c.j;
+    if (k < 6) w[std::size_t(k)] -= contact_force_on_i(c);
+  }
+  return w;
+}
+
+Fabric fabric_of(const std::vector<Vec3>& normals) {
+  Fabric f;
+  f.contacts = normals.size();
+  if (normals.empty()) return f;
+  for (const Vec3& n : normals) f.tensor += n * n.transpose();
+  f.tensor /= double(normals.size());
+  const Eigen::Matrix3d a = 7.5 * (f.tensor - f.tensor.trace() / 3.0 * Eigen::Matrix3d::Identity());
+  f.anisotropy = std::sqrt(1.5 * a.cwiseProduct(a).sum());
+  return f;
+}
+
+Fabric pair_fabric(const std::vector<ContactRecord>& contacts) {
+  std::vector<Vec3> n;
+  for (const ContactRecord& c : contacts)
+    if (c.j >= 0 && c.d > 0) n.push_back(c.n);
+  return fabric_of(n);
+}
+
+Fabric pair_fabric(const State& s) {
+  std::vector<Vec3> n;
+  for (const auto& [i, j] : close_pairs(s, 1.0)) n.push_back((s.x[i] - s.x[j]).normalized());
+  return fabric_of(n);
+}
+
+ForceBalance force_balance(const State& s, const Vec3& gravity) {
+  ForceBalance b;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    b.residual += (s.f[i] + s.m[i] * gravity).norm();
+    b.weight += s.m[i] * gravity.norm();
+  }
+  b.relative = b.weight > 0 ? b.residual / b.weight : 0.0;
+  return b;
+}
+
+LayerWeights layer_weights(const State& s, const Box& box, double g_z, double top,
+                           std::size_t layers) {
+  LayerWeights out;
+  if (layers == 0 || !(top > 0)) return out;
+  out.h = top / double(layers);
+  out.w.assign(layers, 0.0);
+  const auto edge = [&](long k) { return top * double(k) / double(layers); };
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    const double z = s.x[i].z(), R = s.R[i];
+    if (!(R > 0)) continue;
+    const double density = s.m[i] / sphere_volume(R);
+    const long k0 = std::max(0L, long(std::floor((z - R) / out.h)));
+    const long k1 = std::min(long(layers) - 1, long(std::floor((z + R) / out.h)));
+    for (long k = k0; k <= k1; ++k)
+      out.w[std::size_t(k)] += density * sphere_slab_volume(z, R, edge(k), edge(k + 1));
+  }
+  const double scale = g_z / (box.lx * box.ly);
+  for (double& w : out.w) w *= scale;
+  return out;
+}
+
+std::vector<double> janssen_at_edges(const LayerWeights& w, double lambda) {
+  const std::size_t layers = w.w.size();
+  std::vector<double> sigma(layers + 1, 0.0);
+  const double x = lambda * w.h;
+  const double decay = std::exp(-x);
+  const double mean = x > 0 ? -std::expm1(-x) / x : 1.0;  // of exp(-lambda s) over a layer
+  for (std::size_t k = layers; k-- > 0;) sigma[k] = w.w[k] * mean + decay * sigma[k + 1];
+  return sigma;
+}
+
+JanssenFit fit_janssen(const LayerWeights& w, const std::vector<std::size_t>& edge,
+                       const std::vector<double>& sigma, double lambda_max) {
+  JanssenFit fit;
+  if (edge.empty() || edge.size() != sigma.size() || !(lambda_max > 0)) return fit;
+  const auto cost = [&](double lambda) {
+    const std::vector<double> J = janssen_at_edges(w, lambda);
+    double sum = 0;
+    for (std::size_t k = 0; k < edge.size(); ++k) {
+      const double d = J[std::min(edge[k], J.size() - 1)] - sigma[k];
+      sum += d * d;
+    }
+    return sum;
+  };
+  constexpr int kScan = 200;
+  const double step = lambda_max / kScan;
+  int best = 0;
+  double best_cost = cost(0.0);
+  for (int k = 1; k <= kScan; ++k)
+    if (const double c = cost(step * k); c < best_cost) {
+      best_cost = c;
+      best = k;
+    }
+  // Golden section in the scan's bracket around the best value.
+  double a = step * std::max(0, best - 1), b = step * std::min(kScan, best + 1);
+  const double r = (std::sqrt(5.0) - 1) / 2;
+  double x1 = b - r * (b - a), x2 = a + r * (b - a);
+  double c1 = cost(x1), c2 = cost(x2);
+  while (b - a > 1e-10 * lambda_max) {
+    if (c1 < c2) {
+      b = x2;
+      x2 = x1;
+      c2 = c1;
+      x1 = b - r * (b - a);
+      c1 = cost(x1);
+    } else {
+      a = x1;
+      x1 = x2;
+      c1 = c2;
+      x2 = a + r * (b - a);
+      c2 = cost(x2);
+    }
+  }
+  fit.lambda = 0.5 * (a + b);
+  double c = cost(fit.lambda);
+  if (best_cost < c) {  // the bracket's edge (e.g. lambda = 0) was better
+    fit.lambda = step * best;
+    c = best_cost;
+  }
+  fit.rms = std::sqrt(c / double(edge.size()));
+  return fit;
+}
+
+StressProfile stress_profile(const State& s, const ParticleStress& stress, const Box& box,
+                             double dz, double top, double fit_below,
+                             const std::optional<Vec3>& gravity,
+                             const std::optional<double>& wall_friction) {
+  StressProfile p;
+  if (!(dz > 0) || !(top > 0) || stress.sigma.size() != s.size()) return p;
+  const auto n = std::max<std::size_t>(1, std::size_t(std::ceil(top / dz - 1e-9)));
+  const double width = top / double(n), A = box.lx * box.ly;
+  p.z_edges.resize(n + 1);
+  for (std::size_t k = 0; k <= n; ++k) p.z_edges[k] = top * double(k) / double(n);
+  p.particles.assign(n, 0);
+  p.sigma_zz.assign(n, 0.0);
+  const double inf = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    const double z = s.x[i].z(), R = s.R[i], V = sphere_volume(R);
+    ++p.particles[std::size_t(std::clamp(std::floor(z / width), 0.0, double(n - 1)))];
+    if (!(V > 0)) continue;
+    // Shared by volume, so a layer of spheres cut by a slice boundary counts on both sides
+    // (by centre, a bed's layering made neighbouring slices alternate by a factor of 2).
+    const long k0 = std::clamp(long(std::floor((z - R) / width)), 0L, long(n) - 1);
+    const long k1 = std::clamp(long(std::floor((z + R) / width)), 0L, long(n) - 1);
+    for (long k = k0; k <= k1; ++k) {
+      const auto u = std::size_t(k);
+      const double lo = u == 0 ? -inf : p.z_edges[u], hi = u + 1 == n ? inf : p.z_edges[u + 1];
+      p.sigma_zz[u] += sphere_slab_volume(z, R, lo, hi) * stress.sigma[i](2, 2);
+    }
+  }
+  for (std::size_t k = 0; k < n; ++k) p.sigma_zz[k] /= A * (p.z_edges[k + 1] - p.z_edges[k]);
+  if (!gravity) return p;
+  // Layers of a sixteenth of a slice: the slice centres are layer edges.
+  constexpr std::size_t kHalf = 8;
+  const LayerWeights w = layer_weights(s, box, gravity->z(), top, 2 * kHalf * n);
+  std::vector<std::size_t> centre(n);
+  for (std::size_t k = 0; k < n; ++k) centre[k] = (2 * k + 1) * kHalf;
+  const std::vector<double> hydro = janssen_at_edges(w, 0.0);
+  std::vector<std::size_t> fit_edges;
+  std::vector<double> fit_sigma;
+  p.hydrostatic.resize(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    p.hydrostatic[k] = hydro[centre[k]];
+    if (p.particles[k] > 0 && 0.5 * (p.z_edges[k] + p.z_edges[k + 1]) <= fit_below) {
+      fit_edges.push_back(centre[k]);
+      fit_sigma.push_back(p.sigma_zz[k]);
+    }
+  }
+  if (fit_edges.empty() || !(fit_below > 0)) return p;
+  // Up to a decay length of a hundredth of the bed: beyond it the profile is flat anyway.
+  const JanssenFit fit = fit_janssen(w, fit_edges, fit_sigma, 100.0 / fit_below);
+  p.janssen_lambda = fit.lambda;
+  p.janssen_rms = fit.rms;
+  p.fitted_slices = fit_edges.size();
+  const std::vector<double> J = janssen_at_edges(w, fit.lambda);
+  p.janssen.resize(n);
+  for (std::size_t k = 0; k < n; ++k) p.janssen[k] = J[centre[k]];
+  if (wall_friction && *wall_friction > 0)
+    p.janssen_k = fit.lambda * A / (*wall_friction * 2.0 * (box.lx + box.ly));
+  return p;
+}
+
+// ---------------------------------------------------------------------------------------------
 // Whole analysis
+
+AnalysisOptions run_analysis_options(const SolverParams& params, AnalysisOptions base) {
+  base.gravity = params.gravity;
+  base.wall_friction = params.material.friction;
+  return base;
+}
 
 Analysis analyze(const State& s, const std::vector<ContactRecord>* contacts, const Box& box,
                  const AnalysisOptions& o) {
@@ -668,6 +918,20 @@ Analysis analyze(const State& s, const std::vector<ContactRecord>* contacts, con
       a.stress_mean = sum / V_bed;
       a.pressure_mean = 0.0 - a.stress_mean->trace() / 3.0;
     }
+    a.stress_profile = stress_profile(s, a.stress, box, o.stress_profile_dz * D, a.height.max,
+                                      a.height.mean, o.gravity, o.wall_friction);
+    a.rattlers = find_rattlers(s, *contacts, o.rattlers);
+    std::vector<bool> others(s.size());
+    for (std::size_t i = 0; i < s.size(); ++i) others[i] = !a.rattlers.rattler[i];
+    a.coordination_mean_without_rattlers = mean_of(a.coordination, others);
+    constexpr std::array<int, 3> kBelow = {1, 2, 4};
+    for (std::size_t k = 0; k < kBelow.size(); ++k) {
+      RattlerRule rule = o.rattlers;
+      rule.min_contacts = kBelow[k];
+      a.rattler_fraction_below[k] = find_rattlers(s, *contacts, rule).fraction;
+    }
+    a.wall_force = wall_forces(*contacts);
+    a.fabric = pair_fabric(*contacts);
   } else {
     a.contact_forces_known = false;
     a.contact_count =
@@ -675,7 +939,9 @@ Analysis analyze(const State& s, const std::vector<ContactRecord>* contacts, con
     a.note =
         "no contact data: pair contact forces are unknown (they need a .vtp frame or a live run); "
         "contact_force.count is the geometric count of touching (d > 0) contacts";
+    a.fabric = pair_fabric(s);
   }
+  if (o.gravity) a.balance = force_balance(s, *o.gravity);
   return a;
 }
 
@@ -714,6 +980,31 @@ nlohmann::json to_json(const Analysis& a) {
        "number of particles j with |x_i - x_j| < critical_factor (R_i + R_j), walls not counted; "
        "mean over all particles (paper); mean_core: particles centred in the core box; "
        "mean_touching: critical_factor 1 (d > 0)"}};
+  {
+    json& c = out["coordination"];
+    const RattlerRule& r = o.rattlers;
+    c["rattler_rule"] = {{"force_fraction", r.force_fraction},
+                         {"min_contacts", r.min_contacts},
+                         {"recursive", r.recursive}};
+    if (a.contact_forces_known) {
+      c["rattlers"] = a.rattlers.count;
+      c["rattler_fraction"] = a.rattlers.fraction;
+      c["mean_without_rattlers"] = opt_json(a.coordination_mean_without_rattlers);
+      c["rattler_fraction_below"] = {{"1", opt_json(a.rattler_fraction_below[0])},
+                                     {"2", opt_json(a.rattler_fraction_below[1])},
+                                     {"4", opt_json(a.rattler_fraction_below[2])}};
+    } else {
+      for (const char* k :
+           {"rattlers", "rattler_fraction", "mean_without_rattlers", "rattler_fraction_below"})
+        c[k] = nullptr;
+    }
+    c["rattler_definition"] =
+        "a rattler has fewer than min_contacts force-bearing contacts, touching (d > 0) pair or "
+        "wall contacts with |F_n - F_coh| > force_fraction x the mean over all touching "
+        "contacts (recursive: rattlers taken out and their partners recounted until none is "
+        "new); mean_without_rattlers: mean coordination of the others; rattler_fraction_below "
+        "{k}: the same rule with min_contacts k (null: no contact data)";
+  }
   out["net_contact_force"] = {
       {"mean_magnitude", a.net_force_known ? json(a.net_force_mean) : json(nullptr)},
       {"definition", "mean over the particles of |F_i|, F_i the sum of every force but gravity"}};
@@ -750,6 +1041,82 @@ nlohmann::json to_json(const Analysis& a) {
          "mean_tensor = "
          "sum_i V_i sigma_i / (lx ly H), H the bed height; tension positive, mean_pressure = "
          "-trace / 3 (compression positive) [Pa]"}};
+  }
+  if (a.stress_mean) {
+    const StressProfile& p = a.stress_profile;
+    out["stress"]["profile"] = {
+        {"slices", p.sigma_zz.size()},
+        {"slice_thickness",
+         p.z_edges.size() > 1 ? json(p.z_edges[1] - p.z_edges[0]) : json(nullptr)},
+        {"janssen_lambda", opt_json(p.janssen_lambda)},
+        {"janssen_k", opt_json(p.janssen_k)},
+        {"janssen_rms", opt_json(p.janssen_rms)},
+        {"fitted_slices", p.fitted_slices},
+        {"wall_friction", opt_json(o.wall_friction)},
+        {"definition",
+         "analysis/stress_profile.csv: sigma_zz of horizontal slices (sum V_ik sigma_i,zz / "
+         "(lx ly dz), V_ik the part of particle i's volume in slice k), the hydrostatic sigma_zz "
+         "g_z x "
+         "(particle mass above the slice centre) / (lx ly), and Janssen's with the weight of "
+         "each layer carried down with the loss exp(-lambda depth), lambda = mu_w K 2(lx+ly) / "
+         "(lx ly) fitted (least squares) over the slices below the bed height; null: no "
+         "gravity, or K without a wall friction [Pa, 1/m]"}};
+  }
+  if (a.wall_force) {
+    json force = json::object();
+    Vec3 total = Vec3::Zero();
+    for (std::size_t w = 0; w < 6; ++w) {
+      force[kWallNames[w]] = vec_json((*a.wall_force)[w]);
+      total += (*a.wall_force)[w];
+    }
+    json walls = {{"force", force}, {"total", vec_json(total)}};
+    walls["weight"] = nullptr;
+    walls["floor_load"] = nullptr;
+    walls["floor_load_over_weight"] = nullptr;
+    walls["side_load_over_weight"] = nullptr;
+    if (a.balance && o.gravity && o.gravity->norm() > 0) {
+      const Vec3 down = o.gravity->normalized();
+      double side = 0;
+      for (std::size_t w = 0; w < 4; ++w) side += (*a.wall_force)[w].dot(down);
+      const double floor = (*a.wall_force)[4].dot(down), weight = a.balance->weight;
+      walls["weight"] = weight;
+      walls["floor_load"] = floor;
+      walls["floor_load_over_weight"] = weight > 0 ? json(floor / weight) : json(nullptr);
+      walls["side_load_over_weight"] = weight > 0 ? json(side / weight) : json(nullptr);
+    }
+    walls["definition"] =
+        "force of the bed on each wall (x0: x = 0, x1: x = lx, ..., z0: the floor, z1: z = lz), "
+        "minus the sum of its contacts' forces on the particles (vdW across a gap included) "
+        "[N]; floor_load: the floor's along gravity; side_load_over_weight: the four side "
+        "walls' along gravity over the weight sum m_i |g| (null: no gravity)";
+    out["walls"] = walls;
+  } else {
+    out["walls"] = nullptr;
+  }
+  {
+    json rows = json::array();
+    for (int r = 0; r < 3; ++r)
+      rows.push_back({a.fabric.tensor(r, 0), a.fabric.tensor(r, 1), a.fabric.tensor(r, 2)});
+    out["fabric"] = {
+        {"tensor", rows},
+        {"anisotropy", a.fabric.anisotropy},
+        {"contacts", a.fabric.contacts},
+        {"source", a.contact_forces_known ? "contacts" : "geometry"},
+        {"definition",
+         "F = <n (outer) n> over the touching (d > 0) pair contacts, n their unit normals; "
+         "anisotropy a = sqrt(3/2 a':a'), a' = (15/2) dev(F): 0 isotropic, 7.5 all along one "
+         "axis"}};
+  }
+  if (a.balance && a.net_force_known) {
+    out["force_balance"] = {
+        {"residual", a.balance->residual},
+        {"weight", a.balance->weight},
+        {"relative", a.balance->relative},
+        {"definition",
+         "sum_i |F_i + m_i g| [N] (0 at rest), F_i the net contact force; relative: over the "
+         "weight sum_i m_i |g|"}};
+  } else {
+    out["force_balance"] = nullptr;
   }
   std::optional<double> peak;
   double gmax = 0;
@@ -806,6 +1173,22 @@ void write_porosity_profile_csv(const std::filesystem::path& path, const Porosit
   });
 }
 
+void write_stress_profile_csv(const std::filesystem::path& path, const StressProfile& p) {
+  write_file_atomic(path, [&](std::ostream& out) {
+    out << std::setprecision(17);
+    out << "z_lo_m,z_hi_m,z_m,particles,sigma_zz_Pa,hydrostatic_Pa,janssen_Pa\n";
+    for (std::size_t k = 0; k < p.sigma_zz.size(); ++k) {
+      out << p.z_edges[k] << ',' << p.z_edges[k + 1] << ','
+          << 0.5 * (p.z_edges[k] + p.z_edges[k + 1]) << ',' << p.particles[k] << ','
+          << p.sigma_zz[k] << ',';
+      if (k < p.hydrostatic.size()) out << p.hydrostatic[k];
+      out << ',';
+      if (k < p.janssen.size()) out << p.janssen[k];
+      out << '\n';
+    }
+  });
+}
+
 void write_analysis_csvs(const Analysis& a, const std::filesystem::path& dir) {
   ensure_directory(dir);
   write_histogram_csv(dir / "coordination.csv", a.coordination_histogram, "coordination");
@@ -816,6 +1199,8 @@ void write_analysis_csvs(const Analysis& a, const std::filesystem::path& dir) {
   if (a.contact_forces_known) {
     write_histogram_csv(dir / "contact_force.csv", a.normal_force_histogram, "normal_force_N");
     write_histogram_csv(dir / "contact_force_pdf.csv", a.normal_force_pdf, "f_over_mean");
+    if (!a.stress_profile.sigma_zz.empty())
+      write_stress_profile_csv(dir / "stress_profile.csv", a.stress_profile);
   }
 }
 
@@ -839,6 +1224,7 @@ Analysis analyze_state_csv(const std::filesystem::path& csv, double density, con
   Analysis a = analyze(s, nullptr, box, options);
   if (!has_f) {
     a.net_force_known = false;
+    a.balance.reset();  // it needs the net forces
     a.note += "; the state has no fx,fy,fz columns: net contact forces are unknown";
   }
   return a;

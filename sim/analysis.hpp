@@ -21,7 +21,13 @@
 // - net normal force (the load a contact carries): F_n - F_coh signed, compression > 0; the
 //   strong network: compressive contacts above the mean compressive force; P(f/<f>) is the
 //   density of f/<f> over the compressive contacts (tensile ones counted apart).
+// - rattler: a particle with no force-bearing contact (|F_n - F_coh| > 1e-3 <|f|>, walls
+//   included); wall loads: the force of the bed on each wall; fabric: <n (outer) n> over the
+//   touching pairs; force balance: sum_i |F_i + m_i g|; stress profile: sigma_zz of horizontal
+//   slices beside the hydrostatic and Janssen lines (definitions at the functions below).
+#include <array>
 #include <cstddef>
+#include <cstdint>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -201,6 +207,108 @@ Vec3 contact_point(const State& s, const ContactRecord& c);
 Histogram normalised_histogram(const std::vector<double>& f, std::size_t bins, double x_max = 0);
 
 // ---------------------------------------------------------------------------------------------
+// Rattlers, wall loads, fabric, force balance, stress profile
+// ---------------------------------------------------------------------------------------------
+
+// A force-bearing contact is a touching one (d > 0; pair or wall) whose |F_n - F_coh| exceeds
+// force_fraction x <|f|>, the mean of |F_n - F_coh| over all touching contacts (pairs and walls).
+// A rattler has fewer than min_contacts of them. recursive: the rattlers are taken out, their
+// contacts no longer count for their partners, and so on until no new one appears (with
+// min_contacts 1 nothing changes: a rattler has no force-bearing contact to take away; the
+// frictionless d + 1 rule is min_contacts 4, recursive). Walls never leave.
+struct RattlerRule {
+  double force_fraction = 1e-3;
+  int min_contacts = 1;
+  bool recursive = false;
+};
+struct Rattlers {
+  std::vector<int> force_bearing;     // per particle; after a removal, with the others and walls
+  std::vector<std::uint8_t> rattler;  // per particle: 1 for a rattler
+  double threshold = 0;               // force_fraction x <|f|> [N]
+  std::size_t count = 0;
+  double fraction = 0;  // count / particles (0 without particles)
+};
+Rattlers find_rattlers(const State& s, const std::vector<ContactRecord>& contacts,
+                       const RattlerRule& rule = {});
+
+// The walls as box_walls orders them: x = 0, x = lx, y = 0, y = ly, z = 0 (the floor), z = lz.
+inline constexpr std::array<const char*, 6> kWallNames = {"x0", "x1", "y0", "y1", "z0", "z1"};
+using WallForces = std::array<Vec3, 6>;
+WallForces zero_wall_forces();
+// The force of the bed on each wall [N]: minus the sum of its records' forces on their particles
+// (contact_force_on_i: touching and vdW across a gap), the very forces the solver applied.
+WallForces wall_forces(const std::vector<ContactRecord>& contacts);
+
+// The normal fabric F = <n (outer) n> over a set of contact normals, and its anisotropy
+// a = sqrt(3/2 a':a') with a' = (15/2) dev(F): 0 for an isotropic set, 7.5 for all normals
+// along one axis, 3.75 for normals spread evenly in a plane.
+struct Fabric {
+  Eigen::Matrix3d tensor = Eigen::Matrix3d::Zero();  // zero without contacts
+  double anisotropy = 0;
+  std::size_t contacts = 0;
+};
+Fabric fabric_of(const std::vector<Vec3>& normals);
+// Of the touching (d > 0) pair records (walls excluded).
+Fabric pair_fabric(const std::vector<ContactRecord>& contacts);
+// Of the geometrically touching pairs (|x_i - x_j| < R_i + R_j), for states without contacts.
+Fabric pair_fabric(const State& s);
+
+// At rest every particle's net contact force holds its weight: residual = sum_i |F_i + m_i g|
+// [N], weight = sum_i m_i |g| [N], relative = residual / weight (0 when weight is 0).
+struct ForceBalance {
+  double residual = 0, weight = 0, relative = 0;
+};
+ForceBalance force_balance(const State& s, const Vec3& gravity);
+
+// The weight of horizontal layers per floor area, as a sigma_zz (g_z x mass / (lx ly), so
+// negative under gravity along -z) [Pa]: layer c spans [c h, (c + 1) h], its mass from the exact
+// sphere-slab volumes.
+struct LayerWeights {
+  double h = 0;           // layer thickness [m]
+  std::vector<double> w;  // per layer [Pa]
+};
+LayerWeights layer_weights(const State& s, const Box& box, double g_z, double top,
+                           std::size_t layers);
+// Janssen's sigma_zz at the layer edges z_k = k h (k = 0 .. layers): the weight of each layer
+// above z_k carried down to z_k with the wall loss exp(-lambda depth) of Janssen's equation
+// d sigma / d depth = w - lambda sigma, lambda = mu_w K P / A (P = 2 (lx + ly), A = lx ly):
+// sigma(z_k) = sum_{c >= k} w_c exp(-lambda (z_c - z_k)) (1 - exp(-lambda h)) / (lambda h),
+// exact when the weight is uniform within each layer; lambda = 0 is the hydrostatic weight
+// above z_k. For a uniform bed of depth H it is Janssen's (rho g / lambda) (1 - e^-lambda(H-z)).
+std::vector<double> janssen_at_edges(const LayerWeights& w, double lambda);
+struct JanssenFit {
+  double lambda = 0;  // [1/m]
+  double rms = 0;     // root-mean-square residual [Pa]
+};
+// The lambda in [0, lambda_max] that fits Janssen's sigma_zz at the edges `edge` (indices into
+// janssen_at_edges) to `sigma` in least squares: a scan of 200 values, then golden-section
+// refinement to 1e-10 of lambda_max.
+JanssenFit fit_janssen(const LayerWeights& w, const std::vector<std::size_t>& edge,
+                       const std::vector<double>& sigma, double lambda_max);
+
+// sigma_zz against height: slices of thickness ~dz from 0 to `top` (equal widths), each the
+// mean Love-Weber stress sum_i V_ik sigma_i,zz / (lx ly dz), V_ik the part of particle i's
+// volume in slice k (the parts below 0 and above `top` go to the first and last slice), beside
+// (with gravity) the hydrostatic line, the weight above the slice centre per floor area as a
+// sigma_zz, and Janssen's with lambda fitted over the slices below the bed height `fit_below` that
+// hold particles; K = lambda A / (mu_w P) with a wall friction mu_w > 0.
+struct StressProfile {
+  std::vector<double> z_edges;           // [m]
+  std::vector<std::size_t> particles;    // centred in the slice (for information)
+  std::vector<double> sigma_zz;          // [Pa], tension positive
+  std::vector<double> hydrostatic;       // [Pa]; empty without gravity
+  std::vector<double> janssen;           // [Pa], the fitted lambda; empty without gravity
+  std::optional<double> janssen_lambda;  // [1/m]
+  std::optional<double> janssen_k;       // needs the wall friction
+  std::optional<double> janssen_rms;     // [Pa]
+  std::size_t fitted_slices = 0;
+};
+StressProfile stress_profile(const State& s, const ParticleStress& stress, const Box& box,
+                             double dz, double top, double fit_below,
+                             const std::optional<Vec3>& gravity,
+                             const std::optional<double>& wall_friction);
+
+// ---------------------------------------------------------------------------------------------
 // Whole analysis of a state
 // ---------------------------------------------------------------------------------------------
 
@@ -216,7 +324,16 @@ struct AnalysisOptions {
   std::size_t force_bins = 50;    // bins of the force histograms
   double pdf_x_max = 0;           // P(f/<f>) range in f/<f>; <= 0: up to the largest
   bool contact_force_include_walls = false;  // pair normal forces: also the wall contacts
+  RattlerRule rattlers;                      // the rattler flags and rattler_fraction
+  double stress_profile_dz = 1.0;            // stress profile slice thickness [mean diameters]
+  // What a state does not carry; nullopt: unknown, and the results that need it are null.
+  // gravity [m/s^2] (set it only when the state's masses are real): force balance, wall loads
+  // against the weight, the hydrostatic and Janssen lines. wall_friction: Janssen's K.
+  std::optional<Vec3> gravity;
+  std::optional<double> wall_friction;
 };
+// The options with the gravity and wall friction of a run (walls of the particles' material).
+AnalysisOptions run_analysis_options(const SolverParams& params, AnalysisOptions base = {});
 
 struct Analysis {
   AnalysisOptions options;
@@ -258,7 +375,15 @@ struct Analysis {
   // pressure -tr/3 (with contact data).
   std::optional<Eigen::Matrix3d> stress_mean;
   std::optional<double> pressure_mean;
-  std::string note;  // e.g. why pair forces are missing
+  StressProfile stress_profile;  // empty without contact data
+  // rattlers (with contact data)
+  Rattlers rattlers;                                            // options.rattlers
+  std::optional<double> coordination_mean_without_rattlers;     // coordination of the others
+  std::array<std::optional<double>, 3> rattler_fraction_below;  // rule with 1, 2, 4 contacts
+  std::optional<WallForces> wall_force;  // the bed on each wall (with contact data) [N]
+  Fabric fabric;                         // of the touching pairs
+  std::optional<ForceBalance> balance;   // with gravity
+  std::string note;                      // e.g. why pair forces are missing
 };
 
 // Everything above. contacts == nullptr: pair forces unknown (counts from geometry instead).
@@ -267,8 +392,10 @@ Analysis analyze(const State& s, const std::vector<ContactRecord>* contacts, con
 
 // The summary.json `analysis` block (SI): porosity {bulk, bulk_max_height, core (null when the
 // core is empty), bed_height, bed_height_max, core_box}, coordination {mean, mean_core,
-// mean_touching, critical_factor}, net_contact_force {mean_magnitude}, contact_force
-// {mean_normal (null without contact data), count, include_walls}, rdf/definitions notes.
+// mean_touching, critical_factor, rattler_fraction, mean_without_rattlers,
+// rattler_fraction_below {1, 2, 4}}, net_contact_force {mean_magnitude}, contact_force
+// {mean_normal (null without contact data), count, include_walls}, stress {mean_tensor,
+// mean_pressure, profile}, walls, fabric, force_balance, rdf/definitions notes.
 nlohmann::json to_json(const Analysis& a);
 nlohmann::json analysis_json(const State& s, const std::vector<ContactRecord>& contacts,
                              const Box& box, const AnalysisOptions& options = {});
@@ -281,8 +408,12 @@ void write_histogram_csv(const std::filesystem::path& path, const Histogram& h,
 void write_rdf_csv(const std::filesystem::path& path, const Rdf& rdf);
 // z_lo_m,z_hi_m,z_m,porosity
 void write_porosity_profile_csv(const std::filesystem::path& path, const PorosityProfile& p);
+// z_lo_m,z_hi_m,z_m,particles,sigma_zz_Pa,hydrostatic_Pa,janssen_Pa (the last two empty
+// without gravity)
+void write_stress_profile_csv(const std::filesystem::path& path, const StressProfile& p);
 // Into `dir` (created): coordination.csv, rdf.csv, porosity_profile.csv,
-// net_contact_force.csv, and with contact data contact_force.csv, contact_force_pdf.csv.
+// net_contact_force.csv, and with contact data contact_force.csv, contact_force_pdf.csv,
+// stress_profile.csv.
 void write_analysis_csvs(const Analysis& a, const std::filesystem::path& dir);
 
 // `cohpack analyze STATE.csv`: read a state CSV (masses from density [kg/m^3]), box from the

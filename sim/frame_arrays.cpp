@@ -17,6 +17,7 @@ const std::vector<FrameArray>& particle_frame_arrays() {
       {"stress", "Pa", 9},
       {"pressure", "Pa", 1},
       {"contact_force_sum", "N", 1},
+      {"rattler", "", 1},
   };
   return arrays;
 }

@@ -118,7 +118,8 @@ InitialBed make_initial_bed(const Scene& scene) {
 }
 
 namespace {
-Sample sample(const System& sys, double v_mean) {
+// `contacts`: those of the state's last force evaluation (the wall loads are theirs).
+Sample sample(const System& sys, double v_mean, const std::vector<ContactRecord>& contacts) {
   Sample row;
   row.time = sys.time();
   row.step = sys.steps();
@@ -128,6 +129,7 @@ Sample sample(const System& sys, double v_mean) {
   row.coordination = analysis::mean_of(analysis::coordination_numbers(sys.state())).value_or(0);
   const State& s = sys.state();
   row.bed_height = analysis::bed_height(s, sys.params().box, 4.0 * s.mean_radius()).mean;
+  row.wall_force = analysis::wall_forces(contacts);
   return row;
 }
 }  // namespace
@@ -222,10 +224,19 @@ void speed_warnings(const System& sys, RunObserver& observer, bool& warned_conta
 }  // namespace
 
 namespace {
-const char* const kTimeSeriesHeader =
+// The series of runs made before the wall columns: a resume keeps their rows, those columns empty.
+const char* const kTimeSeriesHeaderNoWalls =
     "t,step,kinetic,rotational,potential,elastic_normal,elastic_tangential,dissipated,"
     "cohesion_work,total,mean_speed,contacts,coordination,bed_height\n";
-}
+const std::string kTimeSeriesHeader = [] {
+  std::string h = kTimeSeriesHeaderNoWalls;
+  h.pop_back();
+  for (const char* w : analysis::kWallNames)
+    for (const char* c : {"x", "y", "z"}) h += std::string(",wall_") + w + "_f" + c;
+  return h + "\n";
+}();
+constexpr const char* kNoWallFields = ",,,,,,,,,,,,,,,,,,";  // 18 empty fields
+}  // namespace
 
 TimeSeriesWriter::TimeSeriesWriter(const std::filesystem::path& file,
                                    const std::filesystem::path& write_to)
@@ -237,10 +248,11 @@ void TimeSeriesWriter::on_resume(const ResumePoint& r) {
   std::string kept = kTimeSeriesHeader;
   std::ifstream in(file_);
   std::string line;
-  bool header = true;
+  bool header = true, no_walls = false;
   while (std::getline(in, line)) {
     if (header) {
       header = false;
+      no_walls = line + "\n" == kTimeSeriesHeaderNoWalls;
       continue;
     }
     const std::size_t comma = line.find(',');
@@ -248,7 +260,8 @@ void TimeSeriesWriter::on_resume(const ResumePoint& r) {
     long long step = -1;
     if (std::sscanf(line.c_str() + comma + 1, "%lld", &step) != 1) break;
     if (step > r.step) break;
-    if (step % std::max<std::int64_t>(1, r.sample_every) == 0) kept += line + "\n";
+    if (step % std::max<std::int64_t>(1, r.sample_every) == 0)
+      kept += line + (no_walls ? kNoWallFields : "") + "\n";
   }
   in.close();
   write_file_atomic(file_, kept);
@@ -271,7 +284,8 @@ void check_series_resumable(const std::filesystem::path& file, std::int64_t step
     throw InputError(file.string() + ": missing; " + needs + advice);
   std::ifstream in(file);
   std::string line;
-  if (!std::getline(in, line) || line + "\n" != kTimeSeriesHeader)
+  if (!std::getline(in, line) ||
+      (line + "\n" != kTimeSeriesHeader && line + "\n" != kTimeSeriesHeaderNoWalls))
     throw InputError(file.string() + ": does not start with the time-series header; " + needs +
                      advice);
   // The same rows TimeSeriesWriter::on_resume keeps: regular ones, up to the checkpoint.
@@ -304,11 +318,16 @@ void TimeSeriesWriter::on_sample(const Sample& s) {
   char buf[512];
   const Energies& e = s.energy;
   std::snprintf(buf, sizeof buf,
-                "%.10g,%lld,%.10g,%.10g,%.10g,%.10g,%.10g,%.10g,%.10g,%.10g,%.6g,%zu,%.6g,%.8g\n",
+                "%.10g,%lld,%.10g,%.10g,%.10g,%.10g,%.10g,%.10g,%.10g,%.10g,%.6g,%zu,%.6g,%.8g",
                 s.time, (long long)s.step, e.kinetic, e.rotational, e.potential, e.elastic_normal,
                 e.elastic_tangential, e.dissipated, e.cohesion_work, e.total(), s.mean_speed,
                 s.contacts, s.coordination, s.bed_height);
-  *out_ << buf;
+  std::string row = buf;
+  for (const Vec3& f : s.wall_force) {
+    std::snprintf(buf, sizeof buf, ",%.10g,%.10g,%.10g", f.x(), f.y(), f.z());
+    row += buf;
+  }
+  *out_ << row << '\n';
   out_->flush();
   if (!*out_) throw OutputError("cannot write " + file_.string() + " (disk full?)");
 }
@@ -360,6 +379,7 @@ RunResult run_simulation(const Scene& scene, System& sys, RunObserver& observer,
   if (options.resume) ++loop.segments;
   int frame = int(loop.frame_times.size());
   std::int64_t last_frame_step = -1;  // the step of this segment's last regular frame
+  std::int64_t recorded_step = -1;    // the last step this segment recorded the contacts of
   const auto emit = [&](bool final, const std::vector<ContactRecord>& contacts) {
     const double t = nominal_time(sys.steps(), dt);
     Snapshot snap;
@@ -391,12 +411,14 @@ RunResult run_simulation(const Scene& scene, System& sys, RunObserver& observer,
     // The restored System already holds the forces of its step: no evaluation, no frame 0.
     observer.on_resume({sys.steps(), settle_every, loop.frame_times});
   } else {
-    // Frames need the contact list of the last force evaluation: record it at frame steps only.
+    // Frames and samples need the contact list of the last force evaluation: it is recorded at
+    // their steps only (recording does not change the results, see System).
     sys.set_record_contacts(true);
     sys.compute_forces();
+    recorded_step = sys.steps();
     emit(false, sys.contacts());
     sys.set_record_contacts(false);
-    observer.on_sample(sample(sys, sys.mean_speed()));
+    observer.on_sample(sample(sys, sys.mean_speed(), sys.contacts()));
   }
 
   RunResult res;
@@ -420,8 +442,11 @@ RunResult run_simulation(const Scene& scene, System& sys, RunObserver& observer,
     }
     const std::int64_t next = sys.steps() + 1;
     const bool frame_step = frame_steps > 0 && next % frame_steps == 0 && next < last_step;
-    sys.set_record_contacts(frame_step || next == last_step);
+    // Sample steps too: their wall loads are the forces the solver applied at that step.
+    const bool record = frame_step || next == last_step || next % settle_every == 0;
+    sys.set_record_contacts(record);
     sys.step();
+    if (record) recorded_step = sys.steps();
     if (frame_step) emit(false, sys.contacts());
     if (sys.max_overlap_ratio() > scene.run.max_overlap) {
       // A particle that went through a wall in one step is the more telling report.
@@ -438,7 +463,7 @@ RunResult run_simulation(const Scene& scene, System& sys, RunObserver& observer,
         break;
       }
       const double v_mean = sys.mean_speed();
-      observer.on_sample(sample(sys, v_mean));
+      observer.on_sample(sample(sys, v_mean, sys.contacts()));
       speed_warnings(sys, observer, warned_contact_time, warned_skin);
       if (scene.run.settle_speed > 0) {
         if (v_mean > scene.run.settle_speed)
@@ -478,12 +503,12 @@ RunResult run_simulation(const Scene& scene, System& sys, RunObserver& observer,
   }
   if (res.stop == StopReason::Interrupted) save(CheckpointKind::Interrupted);
   if (res.stop == StopReason::Failed) save(CheckpointKind::Failed);
-  if (sys.steps() % settle_every != 0) observer.on_sample(sample(sys, sys.mean_speed()));
-  // The final frame shows the contacts of the last step. A run stopped early did not record
-  // them (unless it stopped on a frame step); a force evaluation advances the tangential
-  // history, so re-evaluate on a copy.
-  const bool recorded = sys.steps() == last_step || sys.steps() == last_frame_step;
-  res.final_contacts = recorded ? sys.contacts() : contacts_now(sys);
+  // The final sample and frame show the contacts of the last step. A run stopped early did not
+  // record them (unless it stopped on a frame or sample step); a force evaluation advances the
+  // tangential history, so re-evaluate on a copy.
+  res.final_contacts = sys.steps() == recorded_step ? sys.contacts() : contacts_now(sys);
+  if (sys.steps() % settle_every != 0)
+    observer.on_sample(sample(sys, sys.mean_speed(), res.final_contacts));
   emit(true, res.final_contacts);
   sys.set_record_contacts(false);
 

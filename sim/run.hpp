@@ -1,6 +1,7 @@
 #pragma once
 // A whole run: scene -> initial state -> time loop with stop tests -> outputs. viz/ plugs in
 // through RunObserver, so the solver never depends on it.
+#include <array>
 #include <atomic>
 #include <cmath>
 #include <cstdint>
@@ -83,6 +84,10 @@ struct Sample {
   std::size_t contacts = 0;  // touching pairs and wall contacts
   double coordination = 0;   // mean coordination number (1.01 (R_i + R_j))
   double bed_height = 0;     // mean column height of the free surface [m]
+  // The force of the bed on each wall (x0, x1, y0, y1, z0 = the floor, z1), from the contacts
+  // the solver evaluated at this step [N].
+  std::array<Vec3, 6> wall_force = {Vec3::Zero(), Vec3::Zero(), Vec3::Zero(),
+                                    Vec3::Zero(), Vec3::Zero(), Vec3::Zero()};
 };
 
 // Where a resumed run picks up: observers drop what was written after it and continue.
@@ -144,7 +149,8 @@ class TimeSeriesWriter : public RunObserver {
 };
 
 // Throws InputError unless `file` can continue a series at checkpoint step `step`: it exists,
-// starts with the header and holds a row every `sample_every` steps from step 0 through the last
+// starts with the header (or the one before the wall columns, whose rows a resume keeps with
+// those columns empty) and holds a row every `sample_every` steps from step 0 through the last
 // one at or before `step` (rows after it are redone by the resumed run). A series that was
 // removed, cut or replaced since the checkpoint would otherwise be spliced.
 void check_series_resumable(const std::filesystem::path& file, std::int64_t step,

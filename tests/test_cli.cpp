@@ -526,6 +526,13 @@ TEST_CASE("cli: analyze recomputes a run's analysis from its final state", "[cli
   // The CSV keeps 17 digits, so the net contact force survives the round trip.
   CHECK(j["net_contact_force"]["mean_magnitude"].get<double>() ==
         Approx(live["net_contact_force"]["mean_magnitude"].get<double>()).epsilon(1e-12));
+  // A state CSV has no contacts: no rattlers or wall loads, the fabric from geometry, the force
+  // balance from the net forces (gravity from summary.json).
+  CHECK(j["coordination"]["rattler_fraction"].is_null());
+  CHECK(j["walls"].is_null());
+  CHECK(j["fabric"]["source"] == "geometry");
+  CHECK(j["force_balance"]["residual"].get<double>() ==
+        Approx(live["force_balance"]["residual"].get<double>()).epsilon(1e-12));
   // Without the run folder the box must be given.
   fs::copy_file(d / "a" / "final_state.csv", d / "lone.csv");
   const Result lone = cohpack("analyze " + (d / "lone.csv").string());
@@ -673,6 +680,31 @@ TEST_CASE("cli: analyze a saved .vtp frame gives the run's own numbers, pair for
   REQUIRE(live["contact_force"]["mean_normal"].is_number());
   CHECK(j["contact_force"]["mean_normal"].get<double>() ==
         Approx(live["contact_force"]["mean_normal"].get<double>()).epsilon(1e-12));
+  // Rattlers, fabric, wall loads and the force balance from the frame, as the run had them
+  // (gravity and density from the run's summary.json).
+  CHECK(j["coordination"]["rattler_fraction"] == live["coordination"]["rattler_fraction"]);
+  CHECK(j["fabric"]["contacts"] == live["fabric"]["contacts"]);
+  CHECK(j["fabric"]["anisotropy"].get<double>() ==
+        Approx(live["fabric"]["anisotropy"].get<double>()).epsilon(1e-9));
+  REQUIRE(live["walls"]["floor_load_over_weight"].is_number());
+  CHECK(j["walls"]["force"]["z0"][2].get<double>() ==
+        Approx(live["walls"]["force"]["z0"][2].get<double>()).epsilon(1e-9));
+  CHECK(j["force_balance"]["residual"].get<double>() ==
+        Approx(live["force_balance"]["residual"].get<double>()).epsilon(1e-9));
+  CHECK(live["stress"]["profile"]["slices"].get<int>() > 0);
+  // The recursive rattler rule is the CLI's opt-in.
+  const Result rec =
+      cohpack("analyze " + last.string() + " --json --rattler-contacts 4 --rattlers-recursive");
+  REQUIRE(rec.code == 0);
+  const auto jr = nlohmann::json::parse(rec.output);
+  CHECK(jr["coordination"]["rattler_rule"]["min_contacts"] == 4);
+  CHECK(jr["coordination"]["rattler_rule"]["recursive"] == true);
+  CHECK(jr["coordination"]["rattler_fraction"].get<double>() >=
+        j["coordination"]["rattler_fraction_below"]["4"].get<double>());
+  const Result text = cohpack("analyze " + last.string());
+  CHECK(text.output.find("rattlers ") != std::string::npos);
+  CHECK(text.output.find("floor load / weight ") != std::string::npos);
+  CHECK(cohpack("analyze " + last.string() + " --rattler-contacts 0").code == 2);
   // A damaged frame is an input error.
   write(d, "broken.vtp", "<VTKFile type=\"PolyData\"><truncated");
   CHECK(cohpack("analyze " + (d / "broken.vtp").string() + " --box 1e-3,1e-3,1e-3").code == 2);

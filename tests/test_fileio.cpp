@@ -191,7 +191,7 @@ TEST_CASE("fileio: the time series past a file size limit: complete rows, then a
     CHECK(k > 3);  // some rows went in before the limit
   }
   // An append log: every line but the last is a whole row; the last may be cut at the limit
-  // (readers drop a line without its newline, or with fewer than 14 fields).
+  // (readers drop a line without its newline, or with fewer than 32 fields).
   const std::string text = slurp(f);
   CHECK(text.size() <= 2000);
   std::istringstream in(text);
@@ -204,7 +204,7 @@ TEST_CASE("fileio: the time series past a file size limit: complete rows, then a
   while (pos <= whole) {
     const std::size_t end = text.find('\n', pos);
     const std::string row = text.substr(pos, end - pos);
-    CHECK(std::count(row.begin(), row.end(), ',') == 13);
+    CHECK(std::count(row.begin(), row.end(), ',') == 13 + 18);  // and the 6 walls' x, y, z
     ++rows;
     pos = end + 1;
   }

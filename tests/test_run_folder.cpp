@@ -3,10 +3,12 @@
 // the time series.
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <regex>
 #include <string>
+#include <vector>
 
 #include <catch2/catch.hpp>
 
@@ -197,5 +199,40 @@ TEST_CASE("run folder: a resume needs the series' regular rows up to its checkpo
   refused(row(0) + row(100), 100, "does not start with the time-series header");
   fs::remove(f);
   CHECK_THROWS_WITH(check_series_resumable(f, 100, 100), Catch::Contains(f.string() + ": missing"));
+  fs::remove_all(d);
+}
+
+TEST_CASE("run folder: a series from before the wall columns resumes, those cells empty",
+          "[run_folder]") {
+  const fs::path d = fresh_dir("series_no_walls");
+  const fs::path f = d / "timeseries.csv";
+  const std::string old_header =
+      "t,step,kinetic,rotational,potential,elastic_normal,elastic_tangential,dissipated,"
+      "cohesion_work,total,mean_speed,contacts,coordination,bed_height\n";
+  const auto row = [](long long step) {
+    return "0.1," + std::to_string(step) + ",1,2,3,4,5,6,7,8,9,10,11,12\n";
+  };
+  put(f, old_header + row(0) + row(100) + row(200));
+  CHECK_NOTHROW(check_series_resumable(f, 200, 100));
+  {
+    TimeSeriesWriter w(f);
+    w.on_resume({150, 100, {}});  // keeps steps 0 and 100; the resumed run redoes 200
+    Sample s;
+    s.step = 200;
+    s.wall_force[4] = Vec3(0, 0, -2.5e-7);
+    w.on_sample(s);
+  }
+  std::ifstream in(f);
+  std::string header, line;
+  std::getline(in, header);
+  CHECK(header.rfind(old_header.substr(0, old_header.size() - 1) + ",wall_x0_fx,", 0) == 0);
+  std::vector<std::string> rows;
+  while (std::getline(in, line)) rows.push_back(line);
+  REQUIRE(rows.size() == 3);
+  const std::string empty(18, ',');
+  CHECK(rows[0] == row(0).substr(0, row(0).size() - 1) + empty);
+  CHECK(rows[1] == row(100).substr(0, row(100).size() - 1) + empty);
+  CHECK(std::count(rows[2].begin(), rows[2].end(), ',') == 31);
+  CHECK(rows[2].find(",0,0,-2.5e-07,0,0,0") != std::string::npos);  // the floor's load
   fs::remove_all(d);
 }

@@ -72,7 +72,9 @@ class OutputObserver : public RunObserver {
     std::vector<int> coordination;
     const bool need_particles = cfg_.frames || cfg_.snapshots;
     if (snap.final && cfg_.plots) {
-      full = analysis::analyze(state, &contacts, snap.box);
+      full = analysis::analyze(
+          state, &contacts, snap.box,
+          snap.params ? analysis::run_analysis_options(*snap.params) : analysis::AnalysisOptions{});
       coordination = full->coordination;
     } else if (need_particles) {
       coordination =
@@ -83,7 +85,10 @@ class OutputObserver : public RunObserver {
     if (need_particles) {
       const analysis::ParticleStress stress =
           full ? full->stress : analysis::particle_stress(state, contacts);
-      particles = particles_polydata(state, coordination, snap.time, snap.box, &stress);
+      const analysis::Rattlers rattlers =
+          full ? full->rattlers : analysis::find_rattlers(state, contacts);
+      particles =
+          particles_polydata(state, coordination, snap.time, snap.box, &stress, rattlers.rattler);
     }
     if (cfg_.frames) {
       const std::string rel = "frames/" + numbered("particles", snap.frame) + ".vtp";

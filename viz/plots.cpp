@@ -320,6 +320,57 @@ void write_analysis_plots(const analysis::Analysis& a, const std::filesystem::pa
     write_plot(p, dir / "porosity_profile.png");
   }
 
+  if (const analysis::StressProfile& sp = a.stress_profile;
+      !sp.sigma_zz.empty() && a.mean_radius > 0) {  // sigma_zz against height
+    const double D = 2.0 * a.mean_radius;
+    // Compression drawn positive: the vertical stress -sigma_zz.
+    double top = 0;
+    for (const std::vector<double>* v : {&sp.sigma_zz, &sp.hydrostatic, &sp.janssen})
+      for (double x : *v) top = std::max(top, std::abs(x));
+    const auto [scale, unit] = scaled_unit(top, "Pa");
+    const auto series = [&](const std::vector<double>& y, const std::string& label) {
+      PlotSeries s;
+      s.label = label;
+      for (std::size_t k = 0; k < y.size(); ++k) {
+        s.x.push_back(0.5 * (sp.z_edges[k] + sp.z_edges[k + 1]) / D);
+        s.y.push_back(-y[k] / scale);
+      }
+      return s;
+    };
+    PlotSpec p;
+    p.title = "Vertical stress profile";
+    PlotSeries measured = series(sp.sigma_zz, "Love-Weber -sigma_zz of the slice");
+    measured.markers = true;
+    p.series.push_back(std::move(measured));
+    // Janssen before the hydrostatic line: dashed on top, both show where they coincide.
+    if (!sp.janssen.empty()) {
+      char label[96];
+      if (sp.janssen_k)
+        std::snprintf(label, sizeof label, "Janssen, fitted K = %.3g", *sp.janssen_k);
+      else
+        std::snprintf(label, sizeof label, "Janssen, fitted lambda = %.3g 1/m",
+                      sp.janssen_lambda.value_or(0.0));
+      p.series.push_back(series(sp.janssen, label));
+    }
+    if (!sp.hydrostatic.empty()) {
+      PlotSeries h = series(sp.hydrostatic, "hydrostatic: weight above / floor area");
+      h.dashed = true;
+      p.series.push_back(std::move(h));
+    }
+    std::snprintf(note, sizeof note,
+                  "slices %.2g D thick (D: mean diameter), shared by volume; bed height %.3g D",
+                  sp.z_edges.size() > 1 ? (sp.z_edges[1] - sp.z_edges[0]) / D : 0.0,
+                  a.height.mean / D);
+    p.note = note;
+    p.x_title = "height z / mean diameter [-]";
+    p.y_title = "vertical stress -sigma_zz [" + unit + "] (compression > 0)";
+    p.y_from_zero = false;
+    p.width = width;
+    p.height = height;
+    analysis::write_stress_profile_csv(dir / "stress_profile.csv", sp);
+    write_plot(p, dir / "stress_profile.png");
+  }
+
   if (a.contact_forces_known && a.normal_force_pdf.bins() > 0) {  // P(f/<f>), log y
     const analysis::Histogram& h = a.normal_force_pdf;
     const std::vector<double> centres = h.centres(), density = h.density();

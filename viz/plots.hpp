@@ -59,7 +59,9 @@ std::pair<double, std::string> scaled_unit(double max_abs, const std::string& un
 // |F_i|, counts per bin), coordination.png/.csv (particles per coordination number, critical
 // distance options.critical_factor (R_i + R_j)), porosity_profile.png/.csv (porosity of
 // horizontal slices against height) and, with contact data, contact_force_pdf.png/.csv
-// (P(f/<f>) of the compressive net normal forces, log y). Throws OutputError.
+// (P(f/<f>) of the compressive net normal forces, log y) and stress_profile.png/.csv (the
+// slices' vertical stress -sigma_zz against height beside the hydrostatic and fitted Janssen
+// lines). Throws OutputError.
 void write_analysis_plots(const analysis::Analysis& a, const std::filesystem::path& dir,
                           int width = 1000, int height = 700);
 

@@ -97,7 +97,8 @@ vtkSmartPointer<vtkCellArray> simple_cells(vtkIdType cells, vtkIdType per_cell) 
 
 vtkSmartPointer<vtkPolyData> particles_polydata(const State& s, std::span<const int> coordination,
                                                 double time, const Box& box,
-                                                const analysis::ParticleStress* stress) {
+                                                const analysis::ParticleStress* stress,
+                                                std::span<const std::uint8_t> rattler) {
   const vtkIdType n = vtkIdType(s.size());
   vtkNew<vtkPoints> points;
   points->SetDataTypeToDouble();
@@ -112,6 +113,7 @@ vtkSmartPointer<vtkPolyData> particles_polydata(const State& s, std::span<const 
   auto coord = int_array("coordination", n), cls = int_array("size_class", n);
   auto sigma = double_array("stress", 9, n), pressure = double_array("pressure", 1, n);
   auto load = double_array("contact_force_sum", 1, n);
+  auto rattles = int_array("rattler", n);
   const bool has_stress = stress && stress->sigma.size() == s.size();
   const std::vector<int> classes = size_classes(s.R);
   for (vtkIdType i = 0; i < n; ++i) {
@@ -132,6 +134,7 @@ vtkSmartPointer<vtkPolyData> particles_polydata(const State& s, std::span<const 
         sigma->SetTypedComponent(i, 3 * a + b, has_stress ? stress->sigma[k](a, b) : 0.0);
     pressure->SetValue(i, has_stress ? stress->pressure[k] : 0.0);
     load->SetValue(i, has_stress ? stress->contact_force_sum[k] : 0.0);
+    rattles->SetValue(i, k < rattler.size() ? rattler[k] : 0);
   }
   auto pd = vtkSmartPointer<vtkPolyData>::New();
   pd->SetPoints(points);
@@ -139,7 +142,7 @@ vtkSmartPointer<vtkPolyData> particles_polydata(const State& s, std::span<const 
   vtkPointData* p = pd->GetPointData();
   for (vtkAbstractArray* a :
        std::initializer_list<vtkAbstractArray*>{id, radius, diameter, velocity, speed, omega, force,
-                                                fmag, coord, cls, sigma, pressure, load})
+                                                fmag, coord, cls, sigma, pressure, load, rattles})
     p->AddArray(a);
   p->SetActiveScalars("force_magnitude");
   add_field(pd, "TimeValue", {time});

@@ -27,12 +27,14 @@ std::vector<int> size_classes(const std::vector<double>& radii);
 // One VERTEX cell per particle at its centre with the point arrays of particle_frame_arrays()
 // (sim/frame_arrays.hpp), from the state, the per-particle coordination numbers and the Love-Weber
 // stress (sim/analysis; `stress` (9 components, row-major: component 3a + b is sigma_ab),
-// `pressure` (-tr/3, compression > 0) and `contact_force_sum` are zero without it). Field data:
-// TimeValue (simulated time [s]) and box (lx, ly, lz [m]), read back by the render command.
+// `pressure` (-tr/3, compression > 0) and `contact_force_sum` are zero without it) and the
+// rattler flags (analysis::find_rattlers; `rattler` 1 for a rattler, 0 without them). Field
+// data: TimeValue (simulated time [s]) and box (lx, ly, lz [m]), read back by the render command.
 vtkSmartPointer<vtkPolyData> particles_polydata(const State& state,
                                                 std::span<const int> coordination, double time,
                                                 const Box& box,
-                                                const analysis::ParticleStress* stress = nullptr);
+                                                const analysis::ParticleStress* stress = nullptr,
+                                                std::span<const std::uint8_t> rattler = {});
 
 // The force network: one line cell per touching contact (overlap d > 0), from the centre of i to
 // the centre of j, or for a wall contact to its point on the wall. Cell arrays: normal_force

@@ -106,6 +106,19 @@ TEST_CASE("particle frame: every point array read back with its values", "[vtk]"
   CHECK(val("size_class", 0) == 0);
   CHECK(val("size_class", 1) == 1);
   CHECK(val("size_class", 2) == 1);
+  CHECK(val("rattler", 1) == 0);  // no rattler flags given: none
+
+  // The rattler flags as given (analysis::find_rattlers).
+  const std::vector<std::uint8_t> rattler = {0, 1, 0};
+  const auto flagged = tmp / "frames" / "particles_000004.vtp";
+  viz::write_vtp(viz::particles_polydata(s, coord, 1.25e-3, box, nullptr, rattler), flagged);
+  const auto flagged_pd = read_back(flagged);
+  vtkDataArray* r = flagged_pd->GetPointData()->GetArray("rattler");
+  REQUIRE(r);
+  CHECK(r->GetComponent(0, 0) == 0);
+  CHECK(r->GetComponent(1, 0) == 1);
+  CHECK(r->GetComponent(2, 0) == 0);
+  std::filesystem::remove(flagged);
 
   vtkFieldData* fd = pd->GetFieldData();
   REQUIRE(fd->GetArray("TimeValue"));
