@@ -524,7 +524,7 @@ int cmd_analyze(const AnalyzeRequest& req) {
             << " N\n"
             << "  pair normal force mean " << num(j["contact_force"]["mean_normal"]) << " N\n";
   const nlohmann::json& c = j["coordination"];
-  std::cout << "  rattlers " << num(c["rattler_fraction"]) << " of the particles (fewer than "
+  std::cout << "  rattler fraction " << num(c["rattler_fraction"]) << " (fewer than "
             << c["rattler_rule"]["min_contacts"].get<int>() << " force-bearing contacts"
             << (c["rattler_rule"]["recursive"].get<bool>() ? ", recursive" : "")
             << "), coordination without them " << num(c["mean_without_rattlers"]) << "\n";
@@ -536,8 +536,8 @@ int cmd_analyze(const AnalyzeRequest& req) {
   const nlohmann::json& fab = j["fabric"];
   std::cout << "  fabric <n n> diagonal " << num(fab["tensor"][0][0]) << ", "
             << num(fab["tensor"][1][1]) << ", " << num(fab["tensor"][2][2]) << ", anisotropy "
-            << num(fab["anisotropy"]) << " (" << fab["contacts"].get<std::size_t>() << " "
-            << fab["source"].get<std::string>() << " pairs)\n";
+            << num(fab["anisotropy"]) << " (" << fab["contacts"].get<std::size_t>()
+            << " touching pairs, from " << fab["source"].get<std::string>() << ")\n";
   if (j["walls"].is_object()) {
     const nlohmann::json& w = j["walls"];
     std::cout << "  wall loads [N]:";

@@ -702,7 +702,7 @@ TEST_CASE("cli: analyze a saved .vtp frame gives the run's own numbers, pair for
   CHECK(jr["coordination"]["rattler_fraction"].get<double>() >=
         j["coordination"]["rattler_fraction_below"]["4"].get<double>());
   const Result text = cohpack("analyze " + last.string());
-  CHECK(text.output.find("rattlers ") != std::string::npos);
+  CHECK(text.output.find("rattler fraction ") != std::string::npos);
   CHECK(text.output.find("floor load / weight ") != std::string::npos);
   CHECK(cohpack("analyze " + last.string() + " --rattler-contacts 0").code == 2);
   // A damaged frame is an input error.
