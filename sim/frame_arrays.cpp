@@ -18,6 +18,7 @@ const std::vector<FrameArray>& particle_frame_arrays() {
       {"pressure", "Pa", 1},
       {"contact_force_sum", "N", 1},
       {"local_solid_fraction", "", 1},
+      {"rattler", "", 1},
   };
   return arrays;
 }

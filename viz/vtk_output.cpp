@@ -100,7 +100,8 @@ vtkSmartPointer<vtkCellArray> simple_cells(vtkIdType cells, vtkIdType per_cell) 
 vtkSmartPointer<vtkPolyData> particles_polydata(const State& s, std::span<const int> coordination,
                                                 double time, const Box& box,
                                                 const analysis::ParticleStress* stress,
-                                                std::span<const double> local_solid_fraction) {
+                                                std::span<const double> local_solid_fraction,
+                                                std::span<const std::uint8_t> rattler) {
   const vtkIdType n = vtkIdType(s.size());
   vtkNew<vtkPoints> points;
   points->SetDataTypeToDouble();
@@ -116,6 +117,7 @@ vtkSmartPointer<vtkPolyData> particles_polydata(const State& s, std::span<const 
   auto sigma = double_array("stress", 9, n), pressure = double_array("pressure", 1, n);
   auto load = double_array("contact_force_sum", 1, n);
   auto phi = double_array("local_solid_fraction", 1, n);
+  auto rattles = int_array("rattler", n);
   const bool has_stress = stress && stress->sigma.size() == s.size();
   const std::vector<int> classes = size_classes(s.R);
   for (vtkIdType i = 0; i < n; ++i) {
@@ -138,14 +140,15 @@ vtkSmartPointer<vtkPolyData> particles_polydata(const State& s, std::span<const 
     load->SetValue(i, has_stress ? stress->contact_force_sum[k] : 0.0);
     phi->SetValue(i, k < local_solid_fraction.size() ? local_solid_fraction[k]
                                                      : std::numeric_limits<double>::quiet_NaN());
+    rattles->SetValue(i, k < rattler.size() ? rattler[k] : 0);
   }
   auto pd = vtkSmartPointer<vtkPolyData>::New();
   pd->SetPoints(points);
   pd->SetVerts(simple_cells(n, 1));
   vtkPointData* p = pd->GetPointData();
-  for (vtkAbstractArray* a :
-       std::initializer_list<vtkAbstractArray*>{id, radius, diameter, velocity, speed, omega, force,
-                                                fmag, coord, cls, sigma, pressure, load, phi})
+  for (vtkAbstractArray* a : std::initializer_list<vtkAbstractArray*>{
+           id, radius, diameter, velocity, speed, omega, force, fmag, coord, cls, sigma, pressure,
+           load, phi, rattles})
     p->AddArray(a);
   p->SetActiveScalars("force_magnitude");
   add_field(pd, "TimeValue", {time});
