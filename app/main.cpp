@@ -1,12 +1,16 @@
 // cohpack command line: parses arguments, calls sim/ (and viz/), maps errors to exit codes.
 //   0 success; 2 bad input; 3 numerical failure; 4 output cannot be written; 130 interrupted.
+#include <unistd.h>
+
 #include <atomic>
 #include <csignal>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <memory>
 #include <optional>
 #include <sstream>
+#include <tuple>
 
 #include <toml++/toml.h>
 #include <CLI/CLI.hpp>
@@ -20,6 +24,7 @@
 #include "sim/run.hpp"
 #include "sim/run_folder.hpp"
 #include "sim/state_io.hpp"
+#include "viz/movie.hpp"
 #include "viz/report_figures.hpp"
 #include "viz/viz.hpp"
 
@@ -73,6 +78,32 @@ std::string hms(double seconds) {
   const long s = long(seconds);
   char buf[32];
   std::snprintf(buf, sizeof buf, "%02ld:%02ld:%02ld", s / 3600, (s / 60) % 60, s % 60);
+  return buf;
+}
+
+// A movie's progress on standard error: a bar redrawn in place on a terminal, else a line every
+// 2 s and at the end; with the frames done, the time so far and the ETA.
+viz::MovieProgress movie_progress_bar() {
+  const bool tty = isatty(STDERR_FILENO) == 1;
+  auto last = std::make_shared<double>(-1e9);
+  return [tty, last](std::size_t done, std::size_t total, double seconds) {
+    if (!tty && done < total && seconds - *last < 2) return;
+    *last = seconds;
+    constexpr std::size_t kWidth = 30;
+    const std::size_t filled = total > 0 ? kWidth * done / total : kWidth;
+    const double eta = done > 0 ? seconds * double(total - done) / double(done) : 1e300;
+    char buf[200];
+    std::snprintf(buf, sizeof buf, "movie [%s%s] %zu/%zu frames  %s  ETA %s",
+                  std::string(filled, '#').c_str(), std::string(kWidth - filled, '-').c_str(), done,
+                  total, hms(seconds).c_str(), hms(eta).c_str());
+    std::cerr << (tty ? "\r" : "") << buf << (tty && done < total ? "" : "\n") << std::flush;
+  };
+}
+
+std::string movie_line(const viz::MovieResult& m, int fps) {
+  char buf[512];
+  std::snprintf(buf, sizeof buf, "movie: %s (%zu frames at %d fps, %.2f MB) in %.1f s",
+                m.file.string().c_str(), m.frames, fps, double(m.bytes) / 1e6, m.seconds);
   return buf;
 }
 
@@ -386,6 +417,24 @@ int cmd_run(const RunRequest& req) {
   console.say(buf);
   if (res.stop == StopReason::Interrupted)
     console.say("resume with: cohpack run --resume " + out.string());
+  if (res.stop == StopReason::TEnd || res.stop == StopReason::Settled) {
+    // The settling movie, from the frames on disk. A stop signal meanwhile abandons it (the
+    // run's results are all written) and the run exits as interrupted.
+    struct MovieStopped {};
+    const viz::MovieProgress bar = movie_progress_bar();
+    try {
+      const std::optional<viz::MovieResult> movie = viz::write_run_movie(
+          scene, out, [&](std::size_t done, std::size_t total, double seconds) {
+            if (g_interrupt.load()) throw MovieStopped{};
+            bar(done, total, seconds);
+          });
+      if (movie) console.say(movie_line(*movie, viz::MovieOptions{}.fps));
+    } catch (const MovieStopped&) {
+      console.say("movie: " + interrupted_by(g_signal.load()) +
+                  "; renders/settling.ogv not written");
+      return kInterrupted;
+    }
+  }
   switch (res.stop) {
     case StopReason::Interrupted:
       return kInterrupted;
@@ -680,6 +729,9 @@ int main(int argc, char** argv) {
                        "AXIS=FRACTION of the box (x or y, e.g. x=0.5) and face the cut")
           ->type_name("AXIS=FRACTION")
           ->excludes(render_camera);
+  bool render_no_ssao = false;
+  render->add_flag("--no-ssao", render_no_ssao,
+                   "no ambient occlusion (the darkening of the crevices between spheres)");
   render->add_option("--size", size, "image size WxH (default 1200x900)");
   render->add_option("-o,--out", png_out, "output PNG")->required();
 
@@ -697,6 +749,22 @@ int main(int argc, char** argv) {
   analyze->add_option("--density", density, "particle density in kg/m^3 (default: the run's)")
       ->check(CLI::PositiveNumber);
   analyze->add_option("--out,-o", out_dir, "also write the CSVs and analysis.json here");
+
+  std::string movie_dir, movie_file, movie_color = "pressure", movie_size = "1200x900";
+  int movie_fps = viz::MovieOptions{}.fps;
+  bool movie_no_ssao = false;
+  CLI::App* movie = app.add_subcommand(
+      "movie", "render every frame of a run's particles.pvd into a movie (headless)");
+  movie->add_option("outdir", movie_dir, "a run's output folder (holding particles.pvd)")
+      ->required();
+  movie->add_option("-o,--out", movie_file,
+                    "the movie: .ogv (Ogg/Theora) or .mp4 (H.264, needs ffmpeg on the PATH); "
+                    "default OUTDIR/renders/movie.ogv");
+  movie->add_option("--color-by", movie_color, "point array to colour by (default pressure)");
+  movie->add_option("--fps", movie_fps, "frames per second (default 10)")
+      ->check(CLI::Range(1, 120));
+  movie->add_option("--size", movie_size, "frame size WxH, both even (default 1200x900)");
+  movie->add_flag("--no-ssao", movie_no_ssao, "no ambient occlusion");
 
   ReportRequest report_req;
   CLI::App* report_cmd = add_report_command(app, report_req);
@@ -721,10 +789,21 @@ int main(int argc, char** argv) {
     if (*sweep_cmd) return cmd_sweep(sweep_req);
     if (*check) return cmd_check(scene_file, sets, allow_large_dt);
     if (*analyze) return cmd_analyze(state_file, as_json, box_arg, density, out_dir);
+    if (*movie) {
+      viz::MovieOptions o;
+      o.color_by = movie_color;
+      o.fps = movie_fps;
+      std::tie(o.width, o.height) = viz::parse_image_size(movie_size);
+      o.ssao = !movie_no_ssao;
+      const viz::MovieResult m = viz::write_movie(movie_dir, movie_file, o, movie_progress_bar());
+      std::cout << movie_line(m, o.fps) << "\n";
+      return kOk;
+    }
     if (*render) {
       const auto [w, h] = viz::parse_image_size(size);
       viz::FrameView view;
       view.network = render_network;
+      view.ssao = !render_no_ssao;
       if (render_cut_opt->count() > 0) view.cut = viz::parse_cut(render_cut, "--cut");
       return viz::render_frame_command(frame_file, color_by, camera, w, h, png_out, view);
     }

@@ -824,6 +824,10 @@ const std::vector<SectionDef>& schema() {
             "snapshots", [](auto& sc) -> auto& { return sc.output.snapshots; }),
         bool_key(
             "plots", [](auto& sc) -> auto& { return sc.output.plots; }),
+        bool_key(
+            "movie", [](auto& sc) -> auto& { return sc.output.movie; }),
+        bool_key(
+            "ssao", [](auto& sc) -> auto& { return sc.output.ssao; }),
         string_key(
             "color_by", [](auto& sc) -> auto& { return sc.output.color_by; },
             "one of the particle frame arrays: " + particle_frame_array_names(),

@@ -119,6 +119,8 @@ struct OutputConfig {
   bool contacts = true;
   bool snapshots = true;
   bool plots = true;
+  bool movie = true;  // renders/settling.ogv at the end (with frames and snapshots, >= 2 frames)
+  bool ssao = true;   // ambient occlusion in the particle snapshots (not in the movie)
   std::string color_by = "pressure";      // a particle frame array (sim/frame_arrays.hpp)
   int render_every = 0;                   // render every k-th frame (0: initial and final only)
   std::vector<View> views = {View::Iso};  // one image per view, at least one

@@ -16,7 +16,10 @@ find_package(VTK 9.1 REQUIRED COMPONENTS
   CommonDataModel
   CommonExecutionModel
   IOXML
+  IOXMLParser
   IOImage
+  IOMovie
+  IOOggTheora
   FiltersSources
   RenderingCore
   RenderingOpenGL2
@@ -30,6 +33,10 @@ find_package(VTK 9.1 REQUIRED COMPONENTS
 
 find_library(COHPACK_OSMESA_LIBRARY NAMES OSMesa REQUIRED)
 find_path(COHPACK_OSMESA_INCLUDE_DIR GL/osmesa.h REQUIRED)
+# libogg (libogg-dev, a dependency of libvtk9-dev's libtheora-dev): movie.cpp counts the frames
+# of the Ogg/Theora file it wrote.
+find_library(COHPACK_OGG_LIBRARY NAMES ogg REQUIRED)
+find_path(COHPACK_OGG_INCLUDE_DIR ogg/ogg.h REQUIRED)
 
 # The GLX -> OSMesa shim (see osmesa_shim.cpp). An OBJECT library, and its object file is an
 # INTERFACE source of cohpack_viz, so it is compiled into every executable that links
@@ -47,10 +54,12 @@ add_library(cohpack_viz STATIC
   output_observer.cpp
   frame_reader.cpp
   report_figures.cpp
+  movie.cpp
 )
 target_include_directories(cohpack_viz PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_features(cohpack_viz PUBLIC cxx_std_20)  # std::span in the headers
-target_include_directories(cohpack_viz SYSTEM PRIVATE ${COHPACK_OSMESA_INCLUDE_DIR})
+target_include_directories(cohpack_viz SYSTEM PRIVATE ${COHPACK_OSMESA_INCLUDE_DIR}
+  ${COHPACK_OGG_INCLUDE_DIR})
 target_link_libraries(cohpack_viz
   # PUBLIC: the headers use vtkSmartPointer/vtkPolyData/vtkImageData; tests read .vtp and .png.
   # cohpack_campaign: report_figures draws the report's figure plans.
@@ -58,7 +67,7 @@ target_link_libraries(cohpack_viz
   PRIVATE VTK::CommonExecutionModel VTK::FiltersSources
     VTK::RenderingCore VTK::RenderingOpenGL2 VTK::RenderingAnnotation VTK::RenderingFreeType
     VTK::RenderingContext2D VTK::RenderingContextOpenGL2 VTK::ChartsCore VTK::ViewsContext2D
-    VTK::InteractionStyle
+    VTK::InteractionStyle VTK::IOXMLParser VTK::IOMovie VTK::IOOggTheora ${COHPACK_OGG_LIBRARY}
   # Usage requirements of every executable that renders: libOSMesa as a direct dependency (so
   # VTK's gl* calls bind to OSMesa, not glvnd's libGL), libdl for the shim's dlsym, and
   # -rdynamic so the shim's glXGetProcAddress*/glewInit are exported from the executable.

@@ -113,6 +113,7 @@ class OutputObserver : public RunObserver {
         o.color_by = cfg_.color_by;
         o.width = cfg_.image_width;
         o.height = cfg_.image_height;
+        o.ssao = cfg_.ssao;
         for (std::size_t k = 0; k < cameras_.size(); ++k) {
           o.camera = cameras_[k];
           const std::string name = stem + (k == 0 ? "" : "_" + cameras_[k]) + ".png";
@@ -129,6 +130,7 @@ class OutputObserver : public RunObserver {
                            out_ / "renders" / "force_network.png");
       if (cut_view_) {
         o.color_by = cfg_.color_by;
+        o.ssao = cfg_.ssao;
         o.cut = CutPlane{CutAxis::X, 0.5};
         render_particles(particles, snap.box, o, out_ / "renders" / "cut.png");
       }

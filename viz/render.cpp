@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -287,26 +288,33 @@ std::string cut_caption(const Box& box, const CutPlane& cut) {
 
 // ---- the picture's parts ----------------------------------------------------------------------
 
-// The image being built: the 3D scene on the left, the colour-bar strip on the right.
+// The image being built: the 3D scene on the left, the colour-bar strip on the right; in a
+// context of its own, or in a shared one (a movie's frames reuse its compiled shaders).
 struct Picture {
-  OffscreenContext ctx;
+  std::optional<OffscreenContext> own;
+  OffscreenContext* ctx;
   vtkNew<vtkRenderer> scene, strip;
   double font_scale;
   int width, height;
 
-  Picture(int w, int h)
-      : ctx(w, h), font_scale(std::clamp(h / 900.0, 0.5, 3.0)), width(w), height(h) {
+  Picture(int w, int h, OffscreenContext* shared = nullptr)
+      : ctx(shared), font_scale(std::clamp(h / 900.0, 0.5, 3.0)), width(w), height(h) {
+    if (!ctx) ctx = &own.emplace(w, h);
+    if (ctx->width() != w || ctx->height() != h)
+      throw OutputError("a " + std::to_string(w) + " x " + std::to_string(h) +
+                        " image cannot be rendered in a context of " +
+                        std::to_string(ctx->width()) + " x " + std::to_string(ctx->height()));
     scene->SetViewport(0, 0, kSceneWidth, 1);
     scene->SetBackground(1, 1, 1);
-    ctx.window()->AddRenderer(scene);
+    ctx->window()->AddRenderer(scene);
     strip->SetViewport(kSceneWidth, 0, 1, 1);
     strip->SetBackground(1, 1, 1);
-    ctx.window()->AddRenderer(strip);
+    ctx->window()->AddRenderer(strip);
   }
   vtkSmartPointer<vtkImageData> capture() {
-    vtkSmartPointer<vtkImageData> image = ctx.capture();
-    ctx.window()->RemoveRenderer(strip);
-    ctx.window()->RemoveRenderer(scene);
+    vtkSmartPointer<vtkImageData> image = ctx->capture();
+    ctx->window()->RemoveRenderer(strip);
+    ctx->window()->RemoveRenderer(scene);
     return image;
   }
 };
@@ -473,6 +481,33 @@ void place_camera(Picture& pic, const RenderOptions& o, const Box& box, double t
   place_camera(pic, bounds, dir, up, !o.cut && o.camera != "iso");
 }
 
+// The mean of the point array radius (0 when there is none, or no particles).
+double mean_radius(vtkPolyData* particles) {
+  double sum = 0;
+  vtkDataArray* radius = particles->GetPointData()->GetArray("radius");
+  const vtkIdType n = radius ? radius->GetNumberOfTuples() : 0;
+  for (vtkIdType i = 0; i < n; ++i) sum += radius->GetTuple1(i);
+  return n > 0 ? sum / double(n) : 0.0;
+}
+
+// Screen-space ambient occlusion on the scene, in units of the mean particle radius: VTK's
+// defaults (radius 0.5, bias 0.01, in world units: metres here) are larger than the whole bed.
+// The radius reaches across the crevice between two touching spheres and into the layer
+// behind (1 radius darkens only the rims, 3 the whole lower layers); the bias keeps a sphere
+// from shadowing itself through the position buffer's round-off (0.01 and 0.05 look the same on
+// 1000 and 9000 spheres). 128 samples instead of VTK's 32: less mottling on the sphere
+// surfaces, for 0.15 s more per 1200 x 900 image on llvmpipe.
+constexpr double kSsaoRadius = 2.0, kSsaoBias = 0.01;  // [mean radii]
+constexpr unsigned kSsaoSamples = 128;
+void add_ambient_occlusion(Picture& pic, double mean_radius) {
+  if (!(mean_radius > 0)) return;
+  pic.scene->UseSSAOOn();
+  pic.scene->SetSSAORadius(kSsaoRadius * mean_radius);
+  pic.scene->SetSSAOBias(kSsaoBias * mean_radius);
+  pic.scene->SetSSAOKernelSize(kSsaoSamples);
+  pic.scene->SSAOBlurOn();
+}
+
 void add_box_outline(Picture& pic, const RenderOptions& o, const Box& box) {
   double bounds[6] = {0, box.lx, 0, box.ly, 0, box.lz};
   if (o.cut) kept_bounds(box, *o.cut, box.lz, bounds);
@@ -482,7 +517,8 @@ void add_box_outline(Picture& pic, const RenderOptions& o, const Box& box) {
 }  // namespace
 
 vtkSmartPointer<vtkImageData> render_particles_image(vtkPolyData* frame, const Box& box,
-                                                     const RenderOptions& o) {
+                                                     const RenderOptions& o,
+                                                     OffscreenContext* context) {
   vtkDataArray* array = frame->GetPointData()->GetArray(o.color_by.c_str());
   if (!array) {
     std::string names;
@@ -494,10 +530,15 @@ vtkSmartPointer<vtkImageData> render_particles_image(vtkPolyData* frame, const B
   require_camera(o);
   const vtkIdType n = frame->GetNumberOfPoints();
 
-  // Colour range: the array's range in this frame (magnitude for vectors); with a cut, the
-  // whole frame's too, so that its colours read as those of the uncut views.
+  // Colour range: the given one, or the array's range in this frame (magnitude for vectors);
+  // with a cut, the whole frame's too, so that its colours read as those of the uncut views.
   double range[2] = {0, 1};
-  if (n > 0) array->GetRange(range, array->GetNumberOfComponents() > 1 ? -1 : 0);
+  if (o.color_range) {
+    range[0] = (*o.color_range)[0];
+    range[1] = (*o.color_range)[1];
+  } else if (n > 0) {
+    array->GetRange(range, array->GetNumberOfComponents() > 1 ? -1 : 0);
+  }
   const double data_range[2] = {range[0], range[1]};
   // Values of both signs (a stress with tensile and compressed particles): a diverging map
   // centred on zero, so the sign reads at a glance.
@@ -516,16 +557,17 @@ vtkSmartPointer<vtkImageData> render_particles_image(vtkPolyData* frame, const B
 
   const vtkSmartPointer<vtkPolyData> particles =
       o.cut ? behind_cut(frame, box, *o.cut) : vtkSmartPointer<vtkPolyData>(frame);
-  Picture pic(o.width, o.height);
+  Picture pic(o.width, o.height, context);
   pic.scene->AddActor(sphere_actor(particles, lut, o.color_by.c_str()));
   add_box_outline(pic, o, box);
+  if (o.ssao) add_ambient_occlusion(pic, mean_radius(particles));
 
   // Scalar bar with the array name and unit; for offsets the bar's own table spans value -
   // reference (the colours are the same).
   const std::string unit = frame_array_unit(o.color_by);
   const ColourBarLabels labels =
-      n == 0      ? ColourBarLabels{}
-      : diverging ? colour_bar_labels(range[0], range[1], is_integer_array(array))
+      n == 0 && !o.color_range ? ColourBarLabels{}
+      : diverging              ? colour_bar_labels(range[0], range[1], is_integer_array(array))
                   : colour_bar_labels(data_range[0], data_range[1], is_integer_array(array));
   const std::string title = o.color_by + (unit.empty() ? "" : " [" + unit + "]") +
                             (array->GetNumberOfComponents() > 1 ? " (magnitude)" : "") +
@@ -541,7 +583,7 @@ vtkSmartPointer<vtkImageData> render_particles_image(vtkPolyData* frame, const B
                  std::to_string(particles->GetNumberOfPoints()) + " behind it shown";
   }
   add_caption(pic, caption);
-  place_camera(pic, o, box, bed_top(frame, box));
+  place_camera(pic, o, box, o.view_top > 0 ? o.view_top : bed_top(frame, box));
   return pic.capture();
 }
 
@@ -768,15 +810,12 @@ vtkSmartPointer<vtkImageData> render_force_network_image(vtkPolyData* particles,
     if (o.cut && (in_front(p.a.data(), box, *o.cut) || in_front(p.b.data(), box, *o.cut))) continue;
     (scale.strong(p.f) ? strong : weak).push_back(&p);
   }
-  double mean_radius = 0;
-  if (vtkDataArray* radius = particles->GetPointData()->GetArray("radius"))
-    for (vtkIdType i = 0; i < radius->GetNumberOfTuples(); ++i)
-      mean_radius += radius->GetTuple1(i) / double(radius->GetNumberOfTuples());
+  const double radius = mean_radius(particles);
   const vtkSmartPointer<vtkColorTransferFunction> colours =
       network_colours(scale.tension_cap, scale.compression_cap);
 
   Picture pic(o.width, o.height);
-  pic.scene->AddActor(strong_tubes(strong, scale, mean_radius, colours));
+  pic.scene->AddActor(strong_tubes(strong, scale, radius, colours));
   pic.scene->AddActor(weak_lines(weak, colours, 1.5 * pic.font_scale));
   // The particles as faint context: translucent, light grey. One colour and opacity for all,
   // so blending them unsorted (no depth peeling, 8x slower on llvmpipe) gives the same picture.
@@ -818,6 +857,23 @@ vtkSmartPointer<vtkImageData> render_force_network_image(vtkPolyData* particles,
 void render_force_network(vtkPolyData* particles, vtkPolyData* contacts, const Box& box,
                           const RenderOptions& o, const std::filesystem::path& png) {
   write_png(render_force_network_image(particles, contacts, box, o), png);
+}
+
+Box frame_box(vtkPolyData* frame) {
+  Box box;
+  if (vtkDataArray* b = frame->GetFieldData()->GetArray("box");
+      b && b->GetNumberOfTuples() * b->GetNumberOfComponents() >= 3) {
+    box.lx = b->GetComponent(0, 0);
+    box.ly = b->GetNumberOfComponents() >= 3 ? b->GetComponent(0, 1) : b->GetComponent(1, 0);
+    box.lz = b->GetNumberOfComponents() >= 3 ? b->GetComponent(0, 2) : b->GetComponent(2, 0);
+  } else {  // not written by cohpack: the particles' extent
+    double bb[6];
+    frame->GetBounds(bb);
+    box.lx = bb[1];
+    box.ly = bb[3];
+    box.lz = bb[5];
+  }
+  return box;
 }
 
 std::pair<int, int> parse_image_size(const std::string& text) {
@@ -898,25 +954,14 @@ int render_frame_command(const std::filesystem::path& frame, const std::string& 
   if (width < 16 || height < 16 || width > 8192 || height > 8192)
     throw InputError("image size " + std::to_string(width) + "x" + std::to_string(height) +
                      " is outside 16..8192 pixels");
-  Box box;
-  if (vtkDataArray* b = pd->GetFieldData()->GetArray("box");
-      b && b->GetNumberOfTuples() * b->GetNumberOfComponents() >= 3) {
-    box.lx = b->GetComponent(0, 0);
-    box.ly = b->GetNumberOfComponents() >= 3 ? b->GetComponent(0, 1) : b->GetComponent(1, 0);
-    box.lz = b->GetNumberOfComponents() >= 3 ? b->GetComponent(0, 2) : b->GetComponent(2, 0);
-  } else {  // not written by cohpack: the particles' extent
-    double bb[6];
-    pd->GetBounds(bb);
-    box.lx = bb[1];
-    box.ly = bb[3];
-    box.lz = bb[5];
-  }
+  const Box box = frame_box(pd);
   RenderOptions o;
   o.color_by = color_by;
   o.camera = camera;
   o.width = width;
   o.height = height;
   o.cut = view.cut;
+  o.ssao = view.ssao;
   if (!view.network) {
     render_particles(pd, box, o, out_png);
     return 0;

@@ -1,6 +1,7 @@
 #pragma once
 // Headless pictures of a particle frame: spheres at true radius coloured by a point array, a
 // scalar bar with the array's name and unit, the box outline, fixed camera presets. PNG output.
+#include <array>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -16,6 +17,8 @@ class vtkPolyData;
 
 namespace cohpack::viz {
 
+class OffscreenContext;  // viz/offscreen.hpp
+
 // The camera presets: "iso", "front" (looking along +y), "top" (looking down -z).
 const std::vector<std::string>& camera_presets();
 
@@ -27,6 +30,16 @@ struct RenderOptions {
   // Set: the cut-away view (viz.hpp): the spheres in front of the plane left out, the camera
   // facing the cut from slightly above (`camera` is not used).
   std::optional<CutPlane> cut;
+  // Screen-space ambient occlusion (vtkSSAOPass, through vtkRenderer's UseSSAO) on the spheres:
+  // it darkens the crevices between touching spheres, so the packing reads in depth. Its radius
+  // and bias are set from the particles' mean radius (render.cpp: kSsaoRadius, kSsaoBias).
+  // The force network does not use it (its spheres are translucent context).
+  bool ssao = true;
+  // The colour range [lo, hi] (a movie keeps one over its whole series); unset: this frame's.
+  std::optional<std::array<double, 2>> color_range;
+  // The height from the floor that the camera frames (a movie keeps one); 0: this frame's bed
+  // top.
+  double view_top = 0;
 };
 
 // The labels of a colour bar over [lo, hi]: "nice" round values (steps of 1, 2, 2.5 or 5 x 10^k)
@@ -48,11 +61,14 @@ ColourBarLabels colour_bar_labels(double lo, double hi, bool integer, int max_la
 void diverging_rgb(double s, double rgb[3]);
 void colormap_rgb(double s, double rgb[3]);
 
-// Render a particle frame (as written by particles_polydata) inside `box`. Colours span the
-// array's range in this frame (vectors by magnitude). Throws InputError when the frame has no
-// such point array or the camera is unknown, OutputError when OSMesa fails.
+// Render a particle frame (as written by particles_polydata) inside `box`. Colours span
+// options.color_range, or the array's range in this frame (vectors by magnitude). `context`:
+// render into this one (of the options' size; a series of frames then compiles its shaders
+// once), nullptr: a context of its own. Throws InputError when the frame has no such point
+// array or the camera is unknown, OutputError when OSMesa fails.
 vtkSmartPointer<vtkImageData> render_particles_image(vtkPolyData* particles, const Box& box,
-                                                     const RenderOptions& options);
+                                                     const RenderOptions& options,
+                                                     OffscreenContext* context = nullptr);
 // The same, written as a PNG atomically. Throws OutputError naming the file.
 void render_particles(vtkPolyData* particles, const Box& box, const RenderOptions& options,
                       const std::filesystem::path& png);
@@ -73,6 +89,10 @@ vtkSmartPointer<vtkImageData> render_force_network_image(vtkPolyData* particles,
                                                          const RenderOptions& options);
 void render_force_network(vtkPolyData* particles, vtkPolyData* contacts, const Box& box,
                           const RenderOptions& options, const std::filesystem::path& png);
+
+// The box of a frame: its field data `box` (lx, ly, lz), or for a frame not written by cohpack
+// the particles' extent from the origin.
+Box frame_box(vtkPolyData* frame);
 
 // render_frame_command (the `cohpack render` command) is declared in viz/viz.hpp.
 

@@ -19,8 +19,10 @@ namespace cohpack::viz {
 //   renders/initial.png, renders/final.png, renders/frame_NNNNNN.png every render_every-th
 //   frame; the first camera of [output] views under those names, the others as
 //   ..._<view>.png; at the final frame renders/force_network.png, and renders/cut.png when
-//   views holds "cut"                            ([output] snapshots, color_by, image size)
+//   views holds "cut"                   ([output] snapshots, color_by, image size, ssao)
 //   plots/{rdf,force_distribution,coordination}.{png,csv} at the final frame  ([output] plots)
+// (renders/settling.ogv is made from the frames on disk once the run has ended:
+// viz/movie.hpp, write_run_movie.)
 // The .pvd files are rewritten atomically after every frame, so a run stopped at any moment
 // leaves valid series (color_by and views are the loader's to validate: sim/scene.cpp); on_frame
 // throws OutputError when a file cannot be written.
@@ -57,11 +59,12 @@ CutPlane parse_cut(const std::string& text, const std::string& flag = "--cut");
 struct FrameView {
   bool network = false;
   std::optional<CutPlane> cut;
+  bool ssao = true;  // ambient occlusion on the spheres (`--no-ssao`: off; viz/render.hpp)
 };
 
 // `cohpack render FRAME.vtp [--color-by ARRAY] [--camera iso|front|top] [--network]
-// [--cut AXIS=FRACTION] [--size WxH] -o out.png`. Returns 0. Throws InputError naming the file
-// (missing or unreadable .vtp, unknown array or camera, bad size, no contacts frame for
+// [--cut AXIS=FRACTION] [--no-ssao] [--size WxH] -o out.png`. Returns 0. Throws InputError naming
+// the file (missing or unreadable .vtp, unknown array or camera, bad size, no contacts frame for
 // --network) and OutputError naming out.png when it cannot be written.
 int render_frame_command(const std::filesystem::path& frame, const std::string& color_by,
                          const std::string& camera, int width, int height,

@@ -1,5 +1,5 @@
-// Headless renders with DISPLAY unset: size, not blank, colours spanning the colour map; the
-// `cohpack render` command and its errors.
+// Headless renders with DISPLAY unset: size, not blank, colours spanning the colour map, ambient
+// occlusion; the `cohpack render` command and its errors.
 #include <catch2/catch.hpp>
 #include <fstream>
 
@@ -7,6 +7,7 @@
 
 #include "helpers.hpp"
 #include "sim/fileio.hpp"
+#include "tests/cli_helpers.hpp"
 #include "viz/render.hpp"
 #include "viz/vtk_output.hpp"
 
@@ -264,4 +265,78 @@ TEST_CASE("render: values of both signs get the diverging map, centred on zero",
   CHECK(best_red < 0.08);
   CHECK(best_blue < 0.08);
   CHECK(best_yellow > 0.3);  // not the sequential map
+}
+
+namespace {
+// Mean luma (0..1) of the non-white pixels of an image part, and their count.
+struct Shade {
+  double luma = 0;
+  long n = 0;
+};
+Shade shade(vtkImageData* img, int x0, int x1) {
+  const auto [w, h] = vizt::size_of(img);
+  Shade s;
+  for (int y = 0; y < int(0.88 * h); ++y)  // below the caption
+    for (int x = x0; x < std::min(x1, w); ++x) {
+      const auto c = vizt::pixel(img, x, y);
+      if (vizt::is_white(c)) continue;
+      s.luma += 0.299 * c[0] + 0.587 * c[1] + 0.114 * c[2];
+      ++s.n;
+    }
+  if (s.n > 0) s.luma /= double(s.n);
+  return s;
+}
+
+// Mean absolute channel difference of two images of the same size.
+double difference(vtkImageData* a, vtkImageData* b) {
+  const auto [w, h] = vizt::size_of(a);
+  REQUIRE(vizt::size_of(b) == std::array<int, 2>{w, h});
+  double sum = 0;
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const auto p = vizt::pixel(a, x, y), q = vizt::pixel(b, x, y);
+      for (int c = 0; c < 3; ++c) sum += std::abs(p[c] - q[c]);
+    }
+  return sum / (3.0 * w * h);
+}
+}  // namespace
+
+TEST_CASE("render: ambient occlusion darkens the packing, not the colour bar; --no-ssao is off",
+          "[render]") {
+  vizt::no_display();
+  TempDir tmp;
+  const Bed bed;
+  viz::RenderOptions o;
+  o.width = 480;
+  o.height = 360;
+  o.color_by = "force_magnitude";
+  const auto on = viz::render_particles_image(bed.frame(), bed.box, o);
+  o.ssao = false;
+  const auto off = viz::render_particles_image(bed.frame(), bed.box, o);
+  // The spheres: the same ones, darker where they touch and in the layers behind the first.
+  const Shade s_on = shade(on, 0, int(0.8 * 480)), s_off = shade(off, 0, int(0.8 * 480));
+  CHECK(std::abs(double(s_on.n - s_off.n)) < 0.02 * double(s_off.n));
+  CHECK(s_off.luma - s_on.luma > 0.03);
+  // The colour-bar strip is drawn without it.
+  const Shade b_on = shade(on, int(0.83 * 480), 480), b_off = shade(off, int(0.83 * 480), 480);
+  CHECK(b_on.n == b_off.n);
+  CHECK(b_on.luma == Approx(b_off.luma).margin(1e-9));
+
+  // `cohpack render` turns it off with --no-ssao only.
+  const auto frame = tmp / "particles_000001.vtp";
+  viz::write_vtp(bed.frame(), frame);
+  const auto back = viz::read_vtp(frame);
+  const std::string args = "render " + test::shell_quote(frame.string()) +
+                           " --color-by force_magnitude --size 480x360 -o ";
+  REQUIRE(test::run_cohpack(args + test::shell_quote((tmp / "on.png").string())).code == 0);
+  REQUIRE(
+      test::run_cohpack(args + test::shell_quote((tmp / "off.png").string()) + " --no-ssao").code ==
+      0);
+  o.ssao = false;
+  CHECK(difference(vizt::read_png(tmp / "off.png"), viz::render_particles_image(back, bed.box, o)) <
+        1e-3);
+  o.ssao = true;
+  CHECK(difference(vizt::read_png(tmp / "on.png"), viz::render_particles_image(back, bed.box, o)) <
+        1e-3);
+  CHECK(difference(vizt::read_png(tmp / "on.png"), vizt::read_png(tmp / "off.png")) > 0.005);
 }
