@@ -62,6 +62,8 @@ add_executable(scene_fuzzer
   scene_fuzzer.cpp
   ${COHPACK_ROOT}/sim/scene.cpp
   ${COHPACK_ROOT}/sim/material.cpp
+  ${COHPACK_ROOT}/sim/text.cpp
+  ${COHPACK_ROOT}/sim/frame_arrays.cpp
 )
 target_include_directories(scene_fuzzer PRIVATE ${COHPACK_ROOT})
 target_include_directories(scene_fuzzer SYSTEM BEFORE PRIVATE ${COHPACK_FUZZ_TOMLPP_INCLUDE})
