@@ -3,10 +3,12 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <sstream>
@@ -48,6 +50,24 @@ extern "C" void on_signal(int sig) {
 // it run on unread). A SIGHUP that was ignored when cohpack started (nohup) stays ignored. They are
 // never restored: a signal between the outputs and the exit (the sweep forwards the Ctrl-C its
 // runs got too; Slurm signals every process of a job) must not kill a finished command.
+// An option's value must be a finite number above `min` (or at least `min` when `inclusive`):
+// CLI11's PositiveNumber lets NaN through (every comparison with it is false) and names DBL_MAX.
+CLI::Validator finite_number(double min, bool inclusive, const std::string& expected) {
+  return CLI::Validator(
+      [=](std::string& text) {
+        std::istringstream in(text);
+        double v = std::numeric_limits<double>::quiet_NaN();
+        const bool number = static_cast<bool>(in >> v) && (in >> std::ws).eof();
+        const bool ok = number && std::isfinite(v) && (inclusive ? v >= min : v > min);
+        return ok ? std::string() : "'" + text + "': expected " + expected;
+      },
+      expected);
+}
+
+CLI::Validator positive_finite(const std::string& expected) {
+  return finite_number(0, false, expected);
+}
+
 class StopSignals {
  public:
   StopSignals() {
@@ -493,15 +513,12 @@ StateContext state_context(const std::filesystem::path& state, const std::string
     throw InputError(state.string() + ": no box size: pass --box lx,ly,lz (no summary.json in " +
                      state.parent_path().string() + ")");
   }
+  // Without a density the geometry (porosity, coordination, RDF, Voronoi) and the forces are
+  // still known; only what needs masses (weights, force balance, hydrostatic line) is not.
   if (density_arg > 0)
     ctx.density = density_arg;
   else if (summary.contains("inputs") && summary["inputs"].contains("material"))
     ctx.density = summary["inputs"]["material"]["density"].get<double>();
-  else if (box_from_frame)
-    ctx.density = 0;  // masses are not needed by the analysis of a frame
-  else
-    throw InputError(state.string() + ": no particle density: pass --density (no summary.json in " +
-                     state.parent_path().string() + ")");
   if (summary.contains("inputs")) {
     const nlohmann::json& in = summary["inputs"];
     try {
@@ -554,12 +571,23 @@ int cmd_analyze(const AnalyzeRequest& req) {
     s = fr.state;
   } else {
     box = ctx.box;
-    an = analysis::analyze_state_csv(path, ctx.density, box, options);
-    s = read_state_csv(path, ctx.density);
+    const double density = ctx.density > 0 ? ctx.density : 1.0;  // masses unused without one
+    an = analysis::analyze_state_csv(path, density, box, options);
+    s = read_state_csv(path, density);
   }
   const voronoi::Voronoi cells = voronoi::analyze(s, box);
   nlohmann::json j = analysis::to_json(an);
   j["voronoi"] = voronoi::to_json(cells);
+  j["density"] = ctx.density > 0 ? nlohmann::json(ctx.density) : nlohmann::json();
+  if (!(ctx.density > 0) || !ctx.gravity) {
+    std::string missing = !(ctx.density > 0) ? "no particle density (pass --density)" : "";
+    if (!ctx.gravity)
+      missing += std::string(missing.empty() ? "" : " and ") +
+                 "no gravity (read from the run's summary.json)";
+    j["mass_based"] = "unknown: " + missing +
+                      "; the force balance, the weights and the hydrostatic and Janssen lines "
+                      "are null";
+  }
   if (!out_dir.empty()) {
     analysis::write_analysis_csvs(an, out_dir);
     voronoi::write_csv(std::filesystem::path(out_dir) / "voronoi.csv", s, cells);
@@ -628,6 +656,8 @@ int cmd_analyze(const AnalyzeRequest& req) {
               << num(p["janssen_k"]) << " (lambda " << num(p["janssen_lambda"]) << " 1/m)\n";
   }
   if (j.contains("note")) std::cout << "  note: " << j["note"].get<std::string>() << "\n";
+  if (j.contains("mass_based"))
+    std::cout << "  mass-based results " << j["mass_based"].get<std::string>() << "\n";
   return kOk;
 }
 
@@ -707,7 +737,7 @@ CLI::App* add_sweep_command(CLI::App& app, SweepRequest& req) {
                   "write a Slurm job-array script (one task per scene) to this file; run nothing");
   cmd->add_option("--time", req.time_limit, "Slurm time limit per task (default 24:00:00)");
   cmd->add_option("--report-every", req.report_every, "seconds between progress lines")
-      ->check(CLI::PositiveNumber);
+      ->check(positive_finite("a finite number of seconds > 0"));
   cmd->add_option("--set", req.overrides,
                   "override a key of every scene, section.key=value (value in TOML syntax); "
                   "repeatable");
@@ -776,17 +806,7 @@ int main(int argc, char** argv) {
   run->add_option("--checkpoint-every", run_req.checkpoint_every,
                   "wall-clock seconds between checkpoints (overrides [output] checkpoint_every; "
                   "0: only when stopped)")
-      ->check(CLI::Validator(
-          [](std::string& text) {
-            // Finite and >= 0 (NaN passes CLI::NonNegativeNumber: every comparison is false).
-            std::istringstream in(text);
-            double v = -1;
-            const bool number = static_cast<bool>(in >> v) && (in >> std::ws).eof();
-            return number && v >= 0 && v <= std::numeric_limits<double>::max()
-                       ? std::string()
-                       : "'" + text + "': expected a finite number of seconds >= 0";
-          },
-          "SECONDS>=0"));
+      ->check(finite_number(0, true, "a finite number of seconds >= 0"));
   bool allow_large_dt = false;
   run->add_flag("--allow-large-dt", run_req.allow_large_dt,
                 "run even when dt > 50% of the Rayleigh time");
@@ -838,8 +858,9 @@ int main(int argc, char** argv) {
                       "box lx,ly,lz in m (default: the run's summary.json)");
   analyze
       ->add_option("--density", analyze_req.density,
-                   "particle density in kg/m^3 (default: the run's)")
-      ->check(CLI::PositiveNumber);
+                   "particle density in kg/m^3 (default: the run's; without one the "
+                   "mass-based results are unknown)")
+      ->check(positive_finite("a particle density > 0 in kg/m^3"));
   analyze->add_option("--out,-o", analyze_req.out_dir,
                       "also write the CSVs and analysis.json here");
   analyze

@@ -571,6 +571,36 @@ TEST_CASE("cli: analyze recomputes a run's analysis from its final state", "[cli
       cohpack("analyze " + (d / "lone.csv").string() + " --box 1e-3,1e-3,x --density 7870").code ==
       2);
   CHECK(cohpack("analyze " + (d / "missing.csv").string()).code == 2);
+  // Without summary.json, the box given and no density: the geometry is the run's, the
+  // mass-based results are unknown (null) and say why.
+  const nlohmann::json& b = summary["bed"]["box"];
+  std::ostringstream box_text;
+  box_text.precision(17);
+  box_text << b[0].get<double>() << "," << b[1].get<double>() << "," << b[2].get<double>();
+  const std::string box = box_text.str();
+  const Result bare = cohpack("analyze " + (d / "lone.csv").string() + " --box " + box + " --json");
+  REQUIRE(bare.code == 0);
+  const nlohmann::json jb = nlohmann::json::parse(bare.output);
+  CHECK(jb["porosity"]["bulk"] == j["porosity"]["bulk"]);
+  CHECK(jb["coordination"]["mean"] == j["coordination"]["mean"]);
+  CHECK(jb["voronoi"]["mean"] == j["voronoi"]["mean"]);
+  CHECK(jb["density"].is_null());
+  CHECK(jb["force_balance"].is_null());
+  CHECK(jb["mass_based"].get<std::string>().find("--density") != std::string::npos);
+  CHECK(j["density"].get<double>() == 7870);
+  CHECK_FALSE(j.contains("mass_based"));
+  const Result bare_text = cohpack("analyze " + (d / "lone.csv").string() + " --box " + box);
+  CHECK(bare_text.code == 0);
+  CHECK(bare_text.output.find("mass-based results unknown: no particle density") !=
+        std::string::npos);
+  // A density that is not a finite positive number is refused by name.
+  for (const std::string v : {"nan", "-1", "0", "inf", "1e400", "7870x"}) {
+    const Result r = cohpack("analyze " + (d / "lone.csv").string() + " --box " + box +
+                             " --density " + v);
+    CHECK(r.code == 2);
+    CHECK(r.output.find("'" + v + "': expected a particle density > 0 in kg/m^3") !=
+          std::string::npos);
+  }
 }
 
 namespace {
