@@ -75,6 +75,13 @@ std::string sci(double v, int digits = 3) {  // significant digits
   std::snprintf(buf, sizeof buf, "%.*e", digits - 1, v);
   return buf;
 }
+std::string significant(double v, int digits) {  // trailing zeros kept: 0.1250, 44.8, 139
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%#.*g", digits, v);
+  std::string s = buf;
+  if (!s.empty() && s.back() == '.') s.pop_back();  // %#g keeps the point of "139."
+  return s;
+}
 std::string signed_sci(double v, int digits = 3) {
   char buf[64];
   std::snprintf(buf, sizeof buf, "%+.*e", digits - 1, v);
@@ -594,6 +601,8 @@ void read_run(Case& c) {
   rd.coordination_core = s.number("analysis.coordination.mean_core");
   rd.net_force_mean = s.number("analysis.net_contact_force.mean_magnitude");
   rd.pair_normal_force_mean = s.number("analysis.contact_force.mean_normal");
+  for (std::size_t k = 0; k < kBeyondPaperCount; ++k)
+    rd.beyond_paper[k] = s.number(kBeyondPaper[k].key);
   if (!s.find("analysis")) rd.notes.push_back("summary.json has no analysis block");
 
   const fs::path rdf = dir / "analysis" / "rdf.csv";
@@ -761,7 +770,9 @@ void write_results_csv(const Campaign& camp, const fs::path& file) {
            "coordination_core,net_force_N,pair_normal_force_N,weight_N,paper_porosity,"
            "paper_coordination,"
            "paper_net_force_N,diff_porosity,diff_coordination,diff_net_force_N,"
-           "ratio_net_force,sjkr_over_weight,vdw_over_weight,paper_tables\n";
+           "ratio_net_force,sjkr_over_weight,vdw_over_weight,paper_tables";
+    for (const BeyondPaperQuantity& q : kBeyondPaper) out << ',' << q.column;
+    out << '\n';
     for (const Case& c : camp.cases) {
       const RunData* r = c.run ? &*c.run : nullptr;
       const bool done = c.done();
@@ -815,6 +826,8 @@ void write_results_csv(const Campaign& camp, const fs::path& file) {
           csv_number(cr ? cr->vdw_over_weight : std::nullopt),
           tables,
       };
+      for (std::size_t k = 0; k < kBeyondPaperCount; ++k)
+        f.push_back(csv_number(done ? r->beyond_paper[k] : std::nullopt));
       for (std::size_t k = 0; k < f.size(); ++k) out << (k ? "," : "") << csv_field(f[k]);
       out << '\n';
     }
@@ -1789,6 +1802,34 @@ std::string markdown(const Campaign& camp, const std::vector<FigurePlan>& figs) 
     md << "\ncohpack: `analysis.net_contact_force.mean_magnitude` (mean |F_i| over the particles, "
           "every force but gravity); pair normal force: `analysis.contact_force.mean_normal`.\n"
        << dagger_notes(rows, {Quantity::MeanNetForce}) << "\n";
+  }
+
+  // Beyond the paper
+  md << "## Beyond the paper (not in Tayeb et al.)\n\n"
+     << "cohpack's own analysis of each finished bed (README, \"Analysis\"), for which the "
+        "paper has no values to compare with.\n\n";
+  if (done == 0) {
+    md << "No case has finished yet.\n\n";
+  } else {
+    md << "| case";
+    for (const BeyondPaperQuantity& q : kBeyondPaper) md << " | " << q.title;
+    md << " |\n| ---";
+    for (std::size_t k = 0; k < kBeyondPaperCount; ++k) md << " | ---";
+    md << " |\n";
+    for (const Case& c : camp.cases) {
+      if (!c.done()) continue;
+      md << "| " << c.name;
+      for (std::size_t k = 0; k < kBeyondPaperCount; ++k) {
+        const std::optional<double>& v = c.run->beyond_paper[k];
+        md << " | " << (v ? significant(*v, kBeyondPaper[k].digits) : kDash);
+      }
+      md << " |\n";
+    }
+    md << "\nFrom summary.json: ";
+    for (std::size_t k = 0; k < kBeyondPaperCount; ++k)
+      md << (k ? ", " : "") << "`" << kBeyondPaper[k].key << "`";
+    md << " (the same columns in `results.csv`). " << kDash
+       << ": not known for that run (e.g. no contacts recorded, or no wall friction for K).\n\n";
   }
 
   // Figures 5-6

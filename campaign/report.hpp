@@ -13,6 +13,7 @@
 // campaign with other names (or suffixes) lines up with the paper's tables as long as its scenes
 // say the same model, cohesion, distribution and mean radius. Missing and unfinished runs are
 // listed and left out of the comparisons; everything else is still reported.
+#include <array>
 #include <compare>
 #include <cstdint>
 #include <filesystem>
@@ -90,6 +91,34 @@ struct Curve {
   bool empty() const { return x.empty(); }
 };
 
+// The quantities past the paper (cohpack's own analysis, not in Tayeb et al.) the report shows
+// per case: read from summary.json by `key`, written to results.csv as `column` and to REPORT.md's
+// "Beyond the paper" table under `title`, all from this one list.
+struct BeyondPaperQuantity {
+  const char* column;
+  const char* key;  // in summary.json
+  const char* title;
+  int digits;  // significant digits in REPORT.md
+};
+inline constexpr BeyondPaperQuantity kBeyondPaper[] = {
+    {"local_solid_fraction", "analysis.voronoi.mean", "local solid fraction (Voronoi), mean", 4},
+    {"local_solid_fraction_std", "analysis.voronoi.std", "its std", 3},
+    {"rattler_fraction", "analysis.coordination.rattler_fraction", "rattler fraction", 3},
+    {"coordination_without_rattlers", "analysis.coordination.mean_without_rattlers",
+     "coordination without rattlers", 4},
+    {"fabric_anisotropy", "analysis.fabric.anisotropy", "fabric anisotropy", 3},
+    {"strong_fraction_contacts", "analysis.contact_force.strong_fraction_contacts",
+     "strong contacts (fraction)", 3},
+    {"strong_fraction_load", "analysis.contact_force.strong_fraction_load",
+     "load on strong contacts (fraction)", 3},
+    {"mean_pressure_Pa", "analysis.stress.mean_pressure", "mean pressure [Pa]", 3},
+    {"janssen_k", "analysis.stress.profile.janssen_k", "Janssen K", 3},
+    {"floor_load_over_weight", "analysis.walls.floor_load_over_weight", "floor load / weight", 3},
+    {"force_balance_relative", "analysis.force_balance.relative", "force balance residual / weight",
+     3},
+};
+inline constexpr std::size_t kBeyondPaperCount = std::size(kBeyondPaper);
+
 // What a run folder says about its run (summary.json and analysis/*.csv).
 struct RunData {
   std::string stop_reason, stop_message;
@@ -108,6 +137,7 @@ struct RunData {
   std::optional<double> coordination_mean, coordination_core;
   std::optional<double> net_force_mean;          // mean |F_i|, every force but gravity [N]
   std::optional<double> pair_normal_force_mean;  // mean pair normal force [N]
+  std::array<std::optional<double>, kBeyondPaperCount> beyond_paper;  // as kBeyondPaper
   Curve rdf;            // x = r / mean diameter, y = g(r)   (analysis/rdf.csv)
   Curve net_force_pdf;  // x = |F| [N], y = density [1/N]    (analysis/net_contact_force.csv)
   std::vector<std::string> notes;  // e.g. a missing CSV, run-time overrides of the scene

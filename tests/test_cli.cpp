@@ -595,8 +595,8 @@ TEST_CASE("cli: analyze recomputes a run's analysis from its final state", "[cli
         std::string::npos);
   // A density that is not a finite positive number is refused by name.
   for (const std::string v : {"nan", "-1", "0", "inf", "1e400", "7870x"}) {
-    const Result r = cohpack("analyze " + (d / "lone.csv").string() + " --box " + box +
-                             " --density " + v);
+    const Result r =
+        cohpack("analyze " + (d / "lone.csv").string() + " --box " + box + " --density " + v);
     CHECK(r.code == 2);
     CHECK(r.output.find("'" + v + "': expected a particle density > 0 in kg/m^3") !=
           std::string::npos);

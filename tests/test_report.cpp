@@ -1,7 +1,9 @@
 // `cohpack report` (campaign/report): the paper's numbers as typed in, case matching by scene
 // parameters, run status, bad input, and the trends of the discussion.
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <regex>
 #include <sstream>
 #include <string>
@@ -13,6 +15,7 @@
 #include "report_helpers.hpp"
 #include "sim/fileio.hpp"
 #include "sim/run_folder.hpp"
+#include "sim/text.hpp"
 
 using namespace cohpack;
 using namespace cohpack::report;
@@ -327,4 +330,66 @@ TEST_CASE("report: Hertz and Hooke cases are paired by cohesion, distribution an
       return;
     }
   FAIL("no Hertz-Hooke porosity claim");
+}
+
+TEST_CASE("report: the quantities past the paper come from summary.json, labelled as such",
+          "[report]") {
+  const fs::path d = fresh_dir("beyond");
+  const fs::path scenes = d / "scenes", runs = d / "runs";
+  write(scenes / "a.toml", tiny_scene("a-small", "hertz", true));   // settled
+  write(scenes / "b.toml", tiny_scene("b-small", "hertz", false));  // interrupted
+  fake_run(runs / "a-small", "a-small", "settled", 0.5, 4.5);
+  fake_run(runs / "b-small", "b-small", "interrupted", 0.5, 4.5);
+  // Every quantity but the last two in the settled run, each with its own value; all in the other.
+  const auto with_values = [&](const fs::path& dir, std::size_t count) {
+    nlohmann::json j = nlohmann::json::parse(slurp(dir / "summary.json"));
+    for (std::size_t k = 0; k < count; ++k) {
+      std::string pointer = std::string("/").append(kBeyondPaper[k].key);
+      std::replace(pointer.begin(), pointer.end(), '.', '/');
+      j[nlohmann::json::json_pointer(pointer)] = 0.125 * double(k + 1);
+    }
+    write(dir / "summary.json", j.dump(2));
+  };
+  with_values(runs / "a-small", kBeyondPaperCount - 2);
+  with_values(runs / "b-small", kBeyondPaperCount);
+  const Campaign c = collect({scenes}, runs, builtin_paper_tables());
+  const Case& a = *c.find({NormalModel::Hertz, true, Distribution::Mono, 75});
+  for (std::size_t k = 0; k < kBeyondPaperCount; ++k) {
+    INFO(kBeyondPaper[k].key);
+    if (k + 2 < kBeyondPaperCount)
+      CHECK(a.run->beyond_paper[k] == 0.125 * double(k + 1));
+    else
+      CHECK_FALSE(a.run->beyond_paper[k]);
+  }
+
+  write_results_csv(c, d / "results.csv");
+  std::istringstream csv(slurp(d / "results.csv"));
+  std::string header, line;
+  std::getline(csv, header);
+  for (const BeyondPaperQuantity& q : kBeyondPaper)
+    CHECK(header.find(std::string(",").append(q.column)) != std::string::npos);
+  std::map<std::string, std::string> row_of;
+  while (std::getline(csv, line)) row_of[line.substr(0, line.find(','))] = line;
+  // The settled case ends with its values (the missing ones empty); the unfinished one with none.
+  std::string tail;
+  for (std::size_t k = 0; k < kBeyondPaperCount; ++k) {
+    tail.push_back(',');
+    if (k + 2 < kBeyondPaperCount) tail.append(shortest(0.125 * double(k + 1)));
+  }
+  CHECK(row_of.at("hertz-coh-mono-R075").size() > tail.size());
+  CHECK(row_of.at("hertz-coh-mono-R075")
+            .substr(row_of.at("hertz-coh-mono-R075").size() - tail.size()) == tail);
+  const std::string& b = row_of.at("hertz-nocoh-mono-R075");
+  CHECK(b.substr(b.size() - kBeyondPaperCount) == std::string(kBeyondPaperCount, ','));
+
+  const std::string md = markdown(c, figure_plans(c));
+  const std::size_t at = md.find("## Beyond the paper (not in Tayeb et al.)");
+  REQUIRE(at != std::string::npos);
+  const std::string section = md.substr(at, md.find("\n## ", at + 1) - at);
+  CHECK(section.find("| case | local solid fraction (Voronoi), mean | its std |") !=
+        std::string::npos);
+  CHECK(section.find("| hertz-coh-mono-R075 | 0.1250 | 0.250 | 0.375 |") != std::string::npos);
+  CHECK(section.find("hertz-nocoh-mono-R075") == std::string::npos);  // not finished
+  CHECK(section.find(" | — | — |\n") != std::string::npos);           // the two not recorded
+  fs::remove_all(d);
 }
