@@ -31,6 +31,27 @@ double half_chord(double r, double x) {
   return p > 0 ? std::sqrt(p) : 0.0;
 }
 
+// The volume of the ball of radius R about the origin beyond the plane x = d (0 <= d < R) with
+// zl <= z <= zh [m^3]: the integral over z of the disk segment's area
+// S = rho^2 acos(d / rho) - d sqrt(rho^2 - d^2), rho^2 = R^2 - z^2, which is F(zh) - F(zl) with
+// F(z) = (R^2 z - z^3/3) acos(d/rho) - (2/3) d z w - (d/3)(3R^2 - d^2) asin(z/c)
+//        + (2/3) R^3 atan(d z / (R w)),   c^2 = R^2 - d^2, w^2 = c^2 - z^2, |z| <= c.
+// F(c) - F(-c) is the cap pi (R - d)^2 (2R + d) / 3.
+double segment_volume(double R, double d, double zl, double zh) {
+  const double c = half_chord(R, d);
+  const double a = std::clamp(zl, -c, c), b = std::clamp(zh, -c, c);
+  if (!(b > a)) return 0.0;
+  // acos(d / rho) = atan2(w, d) and asin(z / c) = atan2(z, w) (rho^2 - d^2 = w^2): acos and asin
+  // near 1 would turn a rounding of their argument into an error of its square root.
+  const auto F = [&](double z) {
+    const double w = half_chord(c, z);
+    return (R * R * z - z * z * z / 3.0) * std::atan2(w, d) - (2.0 / 3.0) * d * z * w -
+           (d / 3.0) * (3.0 * R * R - d * d) * std::atan2(z, w) +
+           (2.0 / 3.0) * R * R * R * std::atan2(d * z, R * w);
+  };
+  return std::max(F(b) - F(a), 0.0);
+}
+
 // Area of the disk of radius r at the origin ∩ [0,a] x [0,b], a, b >= 0 [m^2].
 double quadrant_area(double r, double a, double b) {
   a = std::min(a, r);
@@ -220,6 +241,21 @@ double sphere_box_volume(const Vec3& c, double R, const Aabb& box, double rel_to
   if (x0 >= R || x1 <= -R || y0 >= R || y1 <= -R || !(zh > zl)) return 0.0;
   if (x0 <= -R && x1 >= R && y0 <= -R && y1 >= R)
     return sphere_slab_volume(0.0, R, zl, zh);  // the disk never leaves the rectangle
+  // The centre's column inside the rectangle and no vertical edge of the box through the sphere
+  // (a sphere at a side wall, or an RDF shell reaching one or two walls): the parts beyond the
+  // side planes are disjoint and each has a closed form (segment_volume), ~100x cheaper than the
+  // quadrature below, which was most of an analysis's time.
+  if (x0 < 0 && x1 > 0 && y0 < 0 && y1 > 0) {
+    bool edge = false;
+    for (double xa : {x0, x1})
+      for (double ya : {y0, y1}) edge = edge || std::hypot(xa, ya) < R;
+    if (!edge) {
+      double V = sphere_slab_volume(0.0, R, zl, zh);
+      for (const double d : {-x0, x1, -y0, y1})  // centre to side plane, > 0
+        if (d < R) V -= segment_volume(R, d, zl, zh);
+      return std::max(V, 0.0);
+    }
+  }
   // Heights where A(z) is not smooth: rho(z) = distance to an edge line or to a corner.
   std::vector<double> zs{zl, zh};
   const auto add_break = [&](double h) {

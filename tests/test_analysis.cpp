@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
 #include <numbers>
 #include <random>
 #include <string>
@@ -174,6 +175,45 @@ TEST_CASE("sphere-box volume: additivity and Monte Carlo on random cases", "[ana
       CHECK(std::abs(V - mc) <= 5 * sigma + 1e-12);
     }
   }
+}
+
+TEST_CASE("sphere-box volume: the closed form at side walls agrees with the quadrature",
+          "[analysis]") {
+  // Spheres whose centre column is inside the rectangle, cut by one or two side planes and by
+  // z planes anywhere (no vertical edge through the sphere): the closed form. The same box
+  // split at the centre's x and y gives four boxes each with the centre on an edge: quadrature.
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(0, 1);
+  const double R = 7.5e-5;
+  for (int t = 0; t < 200; ++t) {
+    const double lx = 6e-4, ly = 5e-4;
+    // A centre within R of a wall (or of two opposite walls' sides), height well inside.
+    const Vec3 c(u(rng) < 0.5 ? R * (0.05 + 0.95 * u(rng)) : lx - R * (0.05 + 0.95 * u(rng)),
+                 ly * (0.2 + 0.6 * u(rng)), 3e-4);
+    // The z range cuts the caps too (a thin bed, an RDF shell): each end anywhere from 1.1 R
+    // beyond the centre on its side to 0.9 R past it.
+    const Aabb b{Vec3(0, 0, 3e-4 - R * (2.0 * u(rng) - 0.9)),
+                 Vec3(lx, ly, 3e-4 + R * (2.0 * u(rng) - 0.9))};
+    if (b.empty()) continue;
+    const double V = sphere_box_volume(c, R, b);
+    double sum = 0;
+    for (int k = 0; k < 4; ++k) {
+      Aabb part = b;
+      (k & 1 ? part.lo.x() : part.hi.x()) = c.x();
+      (k & 2 ? part.lo.y() : part.hi.y()) = c.y();
+      sum += sphere_box_volume(c, R, part);
+    }
+    INFO(std::setprecision(17) << "t " << t << " V/ball " << V / ball(R) << " sum/ball "
+                               << sum / ball(R) << " (V - sum)/ball " << (V - sum) / ball(R)
+                               << " x " << c.x() / R << " y " << c.y() / R << " zl "
+                               << (b.lo.z() - c.z()) / R << " zh " << (b.hi.z() - c.z()) / R);
+    CHECK_THAT(V, WithinAbs(sum, 1e-13 * ball(R)));
+  }
+  // A thin wall overlap: the cap of height 1e-3 R removed exactly.
+  const Vec3 c(R * (1 - 1e-3), 2e-4, 3e-4);
+  const double hc = 1e-3 * R, cap = kPi * hc * hc * (3 * R - hc) / 3;
+  CHECK_THAT(sphere_box_volume(c, R, Aabb{Vec3(0, 0, 0), Vec3(1e-3, 1e-3, 1e-3)}),
+             WithinRel(ball(R) - cap, 1e-15));
 }
 
 TEST_CASE("lattices: coordination 6, 8, 12 and exact core porosities", "[analysis]") {

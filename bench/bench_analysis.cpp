@@ -1,10 +1,13 @@
-// Time of the radical Voronoi tessellation (voronoi/, voro++) of a packing: the paper's
-// 4500-particle R = 75 um bed (bench/data/dense-R075.csv, the bed bench_step uses) and a 1e5
-// particle bed made of it (tiled 5 x 5 side by side, the lowest 1e5 centres kept). Prints, per
-// bed, the median wall time of `--repeat` tessellations (and their median CPU time: steadier on a
-// shared machine; voro++ runs on one thread) and of the whole voronoi::analyze (tessellation, bed
-// height, core box, statistics).
-//   bench_voronoi [--scene bench/dense-R075.toml] [--repeat N] [--particles N]...
+// Time of the whole analysis of a packing (what `cohpack run` computes for its final frame and
+// `cohpack analyze` for any frame): analysis::analyze with the contacts (porosity, coordination,
+// RDF, forces, stress, rattlers, walls, fabric, force balance) and the radical Voronoi
+// tessellation (voronoi/, voro++), on the paper's 4500-particle R = 75 um bed
+// (bench/data/dense-R075.csv, the bed bench_step uses) and a 1e5-particle bed made of it (tiled
+// 5 x 5 side by side, the lowest 1e5 centres kept). The contacts come from one force evaluation
+// of the solver on that bed. Prints, per bed, the median wall time of `--repeat` runs of each
+// part (and the tessellation's median CPU time: steadier on a shared machine; it runs on one
+// thread).
+//   bench_analysis [--scene bench/dense-R075.toml] [--repeat N] [--particles N]...
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -14,7 +17,9 @@
 #include <string>
 #include <vector>
 
+#include "sim/analysis.hpp"
 #include "sim/run.hpp"
+#include "sim/system.hpp"
 #include "voronoi/voronoi.hpp"
 
 using namespace cohpack;
@@ -65,7 +70,7 @@ int main(int argc, char** argv) {
     else if (arg("--particles"))
       sizes.push_back(std::stoul(argv[++a]));
     else {
-      std::fprintf(stderr, "usage: bench_voronoi [--scene F] [--repeat N] [--particles N]...\n");
+      std::fprintf(stderr, "usage: bench_analysis [--scene F] [--repeat N] [--particles N]...\n");
       return 2;
     }
   }
@@ -78,31 +83,48 @@ int main(int argc, char** argv) {
       while (n > 0 && bed.state.size() * std::size_t(copies * copies) < n) ++copies;
       const auto [s, box] = n == 0 ? std::pair<State, Box>{bed.state, bed.box}
                                    : tiled(bed.state, bed.box, scene.material.density, copies, n);
+      // The contacts and net forces of the bed, as a recording step of a run has them.
+      System sys(solver_params(scene, box), s);
+      sys.set_record_contacts(true);
+      sys.compute_forces();
+      const analysis::AnalysisOptions options = analysis::run_analysis_options(sys.params());
       using clock = std::chrono::steady_clock;
       const auto secs = [](clock::time_point t0) {
         return std::chrono::duration<double>(clock::now() - t0).count();
       };
-      std::vector<double> t_cells, cpu_cells, t_analyze;
+      std::vector<double> t_analysis, t_json, t_cells, cpu_cells, t_voronoi;
       voronoi::Voronoi v;
+      analysis::Analysis an;
       for (int k = 0; k < repeat; ++k) {
         auto t0 = clock::now();
+        an = analysis::analyze(sys.state(), &sys.contacts(), box, options);
+        t_analysis.push_back(secs(t0));
+        t0 = clock::now();
+        const std::size_t json_size = analysis::to_json(an).dump().size();
+        t_json.push_back(secs(t0));
+        if (json_size == 0) return 1;
+        t0 = clock::now();
         const std::clock_t c0 = std::clock();
         const voronoi::Cells cells = voronoi::tessellate(s, voronoi::packing_container(s, box));
         cpu_cells.push_back(double(std::clock() - c0) / CLOCKS_PER_SEC);
         t_cells.push_back(secs(t0));
         t0 = clock::now();
         v = voronoi::analyze(s, box);
-        t_analyze.push_back(secs(t0));
+        t_voronoi.push_back(secs(t0));
       }
+      const double total = median(t_analysis) + median(t_json) + median(t_voronoi);
       std::printf(
-          "bench_voronoi: particles=%zu copies=%dx%d cells=%zu tessellate_s=%.4g "
-          "tessellate_cpu_s=%.4g analyze_s=%.4g mean=%.4f mean_core=%.4f\n",
-          s.size(), copies, copies, v.cells.with_cell, median(t_cells), median(cpu_cells),
-          median(t_analyze), v.mean.value_or(0), v.mean_core.value_or(0));
+          "bench_analysis: particles=%zu copies=%dx%d contacts=%zu analyze_s=%.4g to_json_s=%.4g "
+          "tessellate_s=%.4g tessellate_cpu_s=%.4g voronoi_analyze_s=%.4g total_s=%.4g "
+          "porosity=%.4f coordination=%.3f voronoi_mean=%.4f voronoi_mean_core=%.4f\n",
+          s.size(), copies, copies, sys.contacts().size(), median(t_analysis), median(t_json),
+          median(t_cells), median(cpu_cells), median(t_voronoi), total,
+          an.porosity_bulk.value_or(0), an.coordination_mean, v.mean.value_or(0),
+          v.mean_core.value_or(0));
       std::fflush(stdout);
     }
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "bench_voronoi: %s\n", e.what());
+    std::fprintf(stderr, "bench_analysis: %s\n", e.what());
     return 2;
   }
   return 0;
