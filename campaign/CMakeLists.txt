@@ -11,7 +11,10 @@ configure_file(paper_tables.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/paper_tables.cpp 
 
 add_library(cohpack_campaign STATIC
   sweep.cpp
-  report.cpp
+  collect.cpp
+  figures.cpp
+  claims.cpp
+  write.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/paper_tables.cpp
 )
 target_include_directories(cohpack_campaign PUBLIC ${PROJECT_SOURCE_DIR})
