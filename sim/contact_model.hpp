@@ -51,7 +51,7 @@ using Kinematics = KinematicsT<double>;
 
 // What a contact gives: touching() assumes d > 0, evaluate_any takes any d.
 template <class S = double>
-struct TouchingResult {
+struct ContactForces {
   using V = typename Lanes<S>::V;
   V F_i;     // total force on i; j gets -F_i [N]
   V T_i;     // torque on i [N m]
@@ -67,7 +67,7 @@ struct TouchingResult {
 };
 
 // One contact's result (touching or not), as the one-contact loops and the tests see it.
-struct ContactResult : TouchingResult<double> {
+struct ContactResult : ContactForces<double> {
   bool touching = false;  // d > 0
 };
 
@@ -81,11 +81,11 @@ struct ContactModel {
   // The composition for a touching contact (d > 0), for one pair or kLanes pairs at once.
   // E_t_in: the spring energy stored by the previous step (for the dissipation account only).
   template <class Geometry, class S = typename Geometry::number>
-  static TouchingResult<S> touching(const Geometry& g, const KinematicsT<S>& k,
-                                    const PairParamsT<S>& p, const typename Lanes<S>::V& xi,
-                                    double dt, std::type_identity_t<S> E_t_in) {
+  static ContactForces<S> touching(const Geometry& g, const KinematicsT<S>& k,
+                                   const PairParamsT<S>& p, const typename Lanes<S>::V& xi,
+                                   double dt, std::type_identity_t<S> E_t_in) {
     using V = typename Lanes<S>::V;
-    TouchingResult<S> out;
+    ContactForces<S> out;
     out.d = g.overlap();
     S F_coh{};
     if constexpr (Vdw) F_coh = g.vdw(p.vdw);
@@ -127,17 +127,17 @@ struct ContactModel {
   // Any contact within reach, for kLanes pairs at once (or one), by selects: touching() where
   // d > 0; apart, at most vdW across the gap, the history erased and its spring energy lost.
   template <class Geometry, class S = typename Geometry::number>
-  static TouchingResult<S> evaluate_any(const Geometry& g, const KinematicsT<S>& k,
-                                        const PairParamsT<S>& p, const typename Lanes<S>::V& xi,
-                                        double dt, std::type_identity_t<S> E_t_in) {
+  static ContactForces<S> evaluate_any(const Geometry& g, const KinematicsT<S>& k,
+                                       const PairParamsT<S>& p, const typename Lanes<S>::V& xi,
+                                       double dt, std::type_identity_t<S> E_t_in) {
     using V = typename Lanes<S>::V;
-    const TouchingResult<S> c = touching(g, k, p, xi, dt, E_t_in);
+    const ContactForces<S> c = touching(g, k, p, xi, dt, E_t_in);
     const auto on = c.d > 0.0;
     const V zero3 = Lanes<S>::zero3();
     const S zero{};
     S F_coh{};
     if constexpr (Vdw) F_coh = g.vdw(p.vdw);
-    TouchingResult<S> out;
+    ContactForces<S> out;
     out.d = c.d;
     out.F_i = choose(on, c.F_i, (-F_coh) * g.n);
     out.T_i = choose(on, c.T_i, zero3);
@@ -160,7 +160,7 @@ struct ContactModel {
   static ContactResult evaluate(const Geometry& g, const Kinematics& k, const PairParams& p,
                                 const Vec3& xi, double dt, double E_t_in = 0.0) {
     ContactResult out;
-    static_cast<TouchingResult<double>&>(out) = evaluate_any(g, k, p, xi, dt, E_t_in);
+    static_cast<ContactForces<double>&>(out) = evaluate_any(g, k, p, xi, dt, E_t_in);
     out.touching = out.d > 0.0;
     return out;
   }

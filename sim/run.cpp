@@ -377,7 +377,7 @@ RunResult run_simulation(const Scene& scene, System& sys, RunObserver& observer,
   std::int64_t recorded_step = -1;    // the last step this segment recorded the contacts of
   const auto emit = [&](bool final, const std::vector<ContactRecord>& contacts) {
     const double t = nominal_time(sys.steps(), dt);
-    Snapshot snap;
+    ObservedFrame snap;
     if (final && sys.steps() == last_frame_step) {
       snap.frame = frame - 1;  // the run stopped on a frame step: that frame becomes the final one
     } else {

@@ -38,7 +38,7 @@ struct InitialBed {
 InitialBed make_initial_bed(const Scene& scene);
 
 // What an observer sees at an output frame: a read-only view of the solver.
-struct Snapshot {
+struct ObservedFrame {
   int frame = 0;    // 0, 1, 2, ...
   double time = 0;  // simulated time [s]
   std::int64_t step = 0;
@@ -87,7 +87,7 @@ class RunObserver {
  public:
   virtual ~RunObserver() = default;
   virtual void on_resume(const ResumePoint&) {}
-  virtual void on_frame(const Snapshot&) {}
+  virtual void on_frame(const ObservedFrame&) {}
   virtual void on_progress(const Progress&) {}
   virtual void on_sample(const Sample&) {}
   virtual void on_warning(const std::string&) {}
@@ -100,7 +100,7 @@ class ObserverList : public RunObserver {
   void on_resume(const ResumePoint& r) override {
     for (RunObserver* o : list_) o->on_resume(r);
   }
-  void on_frame(const Snapshot& s) override {
+  void on_frame(const ObservedFrame& s) override {
     for (RunObserver* o : list_) o->on_frame(s);
   }
   void on_progress(const Progress& p) override {

@@ -143,12 +143,12 @@ void System::cache_pair_constants() {
   for (std::size_t i = 0; i < state_.size(); ++i) wall_const_[i] = constants_of(wall_params(i));
 }
 
-// Flattened (COHPACK_FLATTEN: GCC had left tangential_history and the cross products as calls,
-// a third of the pair time).
+// Flattened (COHPACK_FLATTEN: GCC leaves tangential_history and the cross products as calls,
+// a large share of the pair time otherwise).
 template <class Model>
 COHPACK_FLATTEN void System::pair_forces_recording(std::size_t i_begin, std::size_t i_end,
-                                                   std::size_t far, bool far_pass,
-                                                   const PairSinks& out, ThreadTally& tally) {
+                                                   std::size_t first_far_row, bool far_pass,
+                                                   const PairSinks& out, ThreadWorkspace& ws) {
   const State& s = state_;
   const double dt = params_.dt;
   const double list_reach = nlist_.reach();
@@ -163,14 +163,14 @@ COHPACK_FLATTEN void System::pair_forces_recording(std::size_t i_begin, std::siz
   PairParams p = base_;
   Vec3* const f = out.f;
   Vec3* const t = out.t;
-  double E_diss = 0, W_coh = 0, max_ratio = tally.max_overlap_ratio;
+  double E_diss = 0, W_coh = 0, max_ratio = ws.max_overlap_ratio;
   std::size_t touching = 0;
   for (std::size_t i = i_begin; i < i_end; ++i) {
     const Vec3 x_i = x[i], v_i = v[i], w_i = w[i];
     const double R_i = R[i];
     for (std::uint32_t k = start[i]; k < start[i + 1]; ++k) {
       const std::uint32_t j = jj[k];
-      if ((j >= far) != far_pass) continue;
+      if ((j >= first_far_row) != far_pass) continue;
       const Vec3 delta = x_i - x[j];
       const double r2 = delta.squaredNorm();
       const double reach = R_i + R[j] + list_reach;
@@ -189,7 +189,7 @@ COHPACK_FLATTEN void System::pair_forces_recording(std::size_t i_begin, std::siz
       load_pair_part(p, pc[k]);
       const ContactResult c = Model::evaluate(g, kin, p, hist[k].xi, dt, hist[k].E_t);
       hist[k] = {c.xi, c.E_t};
-      const std::size_t jd = far_pass ? ghost_of(tally, j) : j;
+      const std::size_t jd = far_pass ? ghost_of(ws, j) : j;
       f[i] += c.F_i;
       out.f_j[jd] -= c.F_i;
       t[i] += c.T_i;
@@ -203,20 +203,19 @@ COHPACK_FLATTEN void System::pair_forces_recording(std::size_t i_begin, std::siz
         if (c.d > max_ratio * R_min * (1.0 - 1e-12)) max_ratio = std::max(max_ratio, c.d / R_min);
       }
       if (c.touching || c.F_coh != 0.0)
-        tally.contacts.push_back({std::uint32_t(i), std::int32_t(j),
-                                  x[j] + (R[j] - 0.5 * c.d) * g.n, g.n, c.F_n, c.F_t, c.F_coh,
-                                  c.d});
+        ws.contacts.push_back({std::uint32_t(i), std::int32_t(j), x[j] + (R[j] - 0.5 * c.d) * g.n,
+                               g.n, c.F_n, c.F_t, c.F_coh, c.d});
     }
   }
-  tally.E_diss += E_diss;
-  tally.W_coh += W_coh;
-  tally.touching += touching;
-  tally.max_overlap_ratio = max_ratio;
+  ws.E_diss += E_diss;
+  ws.W_coh += W_coh;
+  ws.touching += touching;
+  ws.max_overlap_ratio = max_ratio;
 }
 
 template <class Model>
 COHPACK_FLATTEN void System::wall_forces_recording(std::size_t k_begin, std::size_t k_end,
-                                                   ThreadTally& tally) {
+                                                   ThreadWorkspace& ws) {
   State& s = state_;
   const double dt = params_.dt;
   const double reach = Model::vdw ? params_.vdw_params.cutoff : 0.0;
@@ -230,7 +229,7 @@ COHPACK_FLATTEN void System::wall_forces_recording(std::size_t k_begin, std::siz
     const double h = wall.height(s.x[i]);
     if (h >= s.R[i] + reach) {
       if (has_history(E_t, xi)) {
-        tally.E_diss += E_t;
+        ws.E_diss += E_t;
         xi.setZero();
         E_t = 0;
       }
@@ -245,19 +244,19 @@ COHPACK_FLATTEN void System::wall_forces_recording(std::size_t k_begin, std::siz
     E_t = c.E_t;
     s.f[i] += c.F_i;
     s.t[i] += c.T_i;
-    tally.E_diss += c.P_diss * dt;
-    tally.W_coh += c.P_coh * dt;
+    ws.E_diss += c.P_diss * dt;
+    ws.W_coh += c.P_coh * dt;
     if (c.touching) {
-      ++tally.touching;
-      if (c.d > tally.max_overlap_ratio * s.R[i] * (1.0 - 1e-12))
-        tally.max_overlap_ratio = std::max(tally.max_overlap_ratio, c.d / s.R[i]);
+      ++ws.touching;
+      if (c.d > ws.max_overlap_ratio * s.R[i] * (1.0 - 1e-12))
+        ws.max_overlap_ratio = std::max(ws.max_overlap_ratio, c.d / s.R[i]);
     }
     if (c.touching || c.F_coh != 0.0)
-      tally.contacts.push_back({i, -1 - w, s.x[i] - h * n, n, c.F_n, c.F_t, c.F_coh, c.d});
+      ws.contacts.push_back({i, -1 - w, s.x[i] - h * n, n, c.F_n, c.F_t, c.F_coh, c.d});
   }
 }
 
-void System::NearPairs::clear() {
+void System::NearPairList::clear() {
   k.clear();
   i.clear();
   j.clear();
@@ -265,7 +264,7 @@ void System::NearPairs::clear() {
   live.clear();
 }
 
-void System::NearPairs::pad() {
+void System::NearPairList::pad() {
   used = k.size();
   while (k.size() % kLanes != 0) {
     k.push_back(0);
@@ -276,13 +275,13 @@ void System::NearPairs::pad() {
   }
 }
 
-void System::NearWalls::clear() {
+void System::NearWallList::clear() {
   for (auto* a : {&i, &hist, &coord}) a->clear();
   for (auto* a : {&nx, &ny, &nz, &sign, &position, &reach}) a->clear();
   live.clear();
 }
 
-void System::NearWalls::pad() {
+void System::NearWallList::pad() {
   used = i.size();
   while (i.size() % kLanes != 0) {
     for (auto* a : {&i, &hist, &coord}) a->push_back(0);
@@ -301,11 +300,10 @@ void System::NearWalls::pad() {
 // travel check.
 void System::build_near(int me) {
   const State& s = state_;
-  ThreadTally& tally = tally_[std::size_t(me)];
-  const double far = near_skin_;
+  ThreadWorkspace& ws = workspace_[std::size_t(me)];
   const double list_reach = nlist_.reach();
-  tally.near.clear();
-  tally.near_far.clear();
+  ws.near.clear();
+  ws.near_far.clear();
   const std::size_t pb = pair_split_[std::size_t(me)], pe = pair_split_[std::size_t(me) + 1];
   for (std::size_t i = pb; i < pe; ++i)
     for (std::uint32_t k = nlist_.start[i]; k < nlist_.start[i + 1]; ++k) {
@@ -313,24 +311,24 @@ void System::build_near(int me) {
       const double r2 = (s.x[i] - s.x[j]).squaredNorm();
       const double reach = s.R[i] + s.R[j] + list_reach;
       const bool history = has_history(nlist_.history[k].E_t, nlist_.history[k].xi);
-      if (history || r2 < (reach + far) * (reach + far)) {
+      if (history || r2 < (reach + near_skin_) * (reach + near_skin_)) {
         const bool far_row = j >= pe;
-        NearPairs& np = far_row ? tally.near_far : tally.near;
+        NearPairList& np = far_row ? ws.near_far : ws.near;
         np.k.push_back(k);
         np.i.push_back(std::uint32_t(i));
-        np.j.push_back(far_row ? ghost_of(tally, j) : j);
+        np.j.push_back(far_row ? ghost_of(ws, j) : j);
         np.reach2.push_back(reach * reach);
         np.live.push_back(history);
       }
     }
-  tally.near.pad();
-  tally.near_far.pad();
+  ws.near.pad();
+  ws.near_far.pad();
 
   const std::size_t b = chunk_begin(me), e = chunk_begin(me + 1);
   const double wall_reach = (params_.vdw && params_.wall_vdw) ? params_.vdw_params.cutoff : 0.0;
-  NearWalls& nw = tally.near_walls;
+  NearWallList& nw = ws.near_walls;
   nw.clear();
-  for (const NearWall& nwall : near_wall_) {
+  for (const WallPair& nwall : near_wall_) {
     const std::uint32_t i = nwall.i;
     if (i < b || i >= e) continue;
     const Wall& wall = walls_[nwall.wall];
@@ -338,7 +336,7 @@ void System::build_near(int me) {
     const double h = wall.height(s.x[i]);
     const double reach = s.R[i] + wall_reach;
     const bool history = has_history(wall_energy_[hk], wall_xi_[hk]);
-    if (history || h < reach + far) {
+    if (history || h < reach + near_skin_) {
       const Vec3 n = wall.normal();
       nw.i.push_back(i);
       nw.hist.push_back(hk);
@@ -456,8 +454,8 @@ struct PairQueue {
   }
 };
 // Bit l set for each lane l with a[l] < b[l] / for each live flag that is set (8 flags). With
-// AVX-512 one compare into a mask register each (GCC turned the portable loops into a compare, a
-// mask-to-vector move and a test per lane: 4-5% of the pair loop's samples).
+// AVX-512 one compare into a mask register each (GCC turns the portable loops into a compare, a
+// mask-to-vector move and a test per lane).
 inline unsigned less_bits(const Pack& a, const Pack& b) {
 #ifdef __AVX512F__
   __m512d va, vb;
@@ -503,11 +501,11 @@ inline void count_and_deepest(const Pack& d, const Pack& R_ref, unsigned applied
 // kLanes at a time; those within reach (or holding a history to erase) are queued in list order
 // and evaluated kLanes at a time, every lane through the same composition as one contact
 // (evaluate_any, which evaluate() is for one pair), the results applied in list order, so the
-// sums are those of pair_forces_recording, bit for bit. (Evaluating every near entry instead spent
-// 40% of the lanes on pairs a few nanometres apart.)
+// sums are those of pair_forces_recording, bit for bit. (Evaluating every near entry instead would
+// spend many lanes on pairs a few nanometres apart.)
 template <class Model>
-COHPACK_FLATTEN void System::pair_forces_near(NearPairs& list, const Partners& pj,
-                                              const PairSinks& out, ThreadTally& tally) {
+COHPACK_FLATTEN void System::pair_forces_near(NearPairList& list, const Partners& pj,
+                                              const PairSinks& out, ThreadWorkspace& ws) {
   const State& s = state_;
   const double dt = params_.dt;
   // Raw pointers in locals: the live flags are bytes, which may alias anything, so through the
@@ -528,7 +526,7 @@ COHPACK_FLATTEN void System::pair_forces_near(NearPairs& list, const Partners& p
   const Vec3 *const x_j = pj.x, *const v_j = pj.v, *const w_j = pj.w;
   const double* const R_of_j = pj.R;
   Vec3 *const f = out.f, *const t = out.t, *const f_j = out.f_j, *const t_j = out.t_j;
-  double E_diss = 0, W_coh = 0, max_ratio = tally.max_overlap_ratio;
+  double E_diss = 0, W_coh = 0, max_ratio = ws.max_overlap_ratio;
   std::size_t touching = 0;
   PairQueue q{};
   // The first `count` queued entries (count <= kLanes; the other lanes repeat the first).
@@ -543,8 +541,8 @@ COHPACK_FLATTEN void System::pair_forces_near(NearPairs& list, const Partners& p
                                 gather3(w_j, jj)};
     Pack h[4];  // xi (3 fields) and E_t
     gather_fields<4, 4>(hist->xi.data(), kk, h);
-    const TouchingResult<Pack> c = Model::evaluate_any(g, kin, wide_params(base, pair_const, kk),
-                                                       {h[0], h[1], h[2]}, dt, h[3]);
+    const ContactForces<Pack> c = Model::evaluate_any(g, kin, wide_params(base, pair_const, kk),
+                                                      {h[0], h[1], h[2]}, dt, h[3]);
     for (int l = 0; l < count; ++l) {
       const std::uint32_t i = ii[l], j = jj[l], k = kk[l];
       const std::uint32_t e = q.e[l] & ~PairQueue::kErase;
@@ -582,24 +580,24 @@ COHPACK_FLATTEN void System::pair_forces_near(NearPairs& list, const Partners& p
     q.fill_batch();
     evaluate(count);
   }
-  tally.E_diss += E_diss;
-  tally.W_coh += W_coh;
-  tally.touching += touching;
-  tally.max_overlap_ratio = max_ratio;
+  ws.E_diss += E_diss;
+  ws.W_coh += W_coh;
+  ws.touching += touching;
+  ws.max_overlap_ratio = max_ratio;
 }
 // The wall contacts of the thread's chunk, kLanes at a time, as wall_forces_recording does them.
 template <class Model>
-COHPACK_FLATTEN void System::wall_forces_near(ThreadTally& tally) {
+COHPACK_FLATTEN void System::wall_forces_near(ThreadWorkspace& ws) {
   State& s = state_;
   const double dt = params_.dt;
-  const NearWalls& nw = tally.near_walls;
+  const NearWallList& nw = ws.near_walls;
   // Raw pointers and sums in locals, as in pair_forces_near.
   const std::uint32_t *const n_i = nw.i.data(), *const n_hist = nw.hist.data();
   const std::uint32_t* const n_coord = nw.coord.data();
   const double *const n_x = nw.nx.data(), *const n_y = nw.ny.data(), *const n_z = nw.nz.data();
   const double *const sign = nw.sign.data(), *const position = nw.position.data();
   const double* const reach = nw.reach.data();
-  std::uint8_t* const live = tally.near_walls.live.data();
+  std::uint8_t* const live = ws.near_walls.live.data();
   const std::size_t n_near = nw.i.size();
   const double* const x = s.x.data()->data();
   const double* const R = s.R.data();
@@ -610,7 +608,7 @@ COHPACK_FLATTEN void System::wall_forces_near(ThreadTally& tally) {
   const PairConst* const wall_const = wall_const_.data();
   const PairParamsT<Pack> base = run_wide<Pack>(base_);
   const PackVec3 zero3 = Lanes<Pack>::zero3();
-  double E_diss = tally.E_diss, W_coh = tally.W_coh, max_ratio = tally.max_overlap_ratio;
+  double E_diss = ws.E_diss, W_coh = ws.W_coh, max_ratio = ws.max_overlap_ratio;
   std::size_t touching = 0;
   for (std::size_t e0 = 0; e0 < n_near; e0 += kLanes) {
     const std::uint32_t* const ii = n_i + e0;
@@ -622,8 +620,8 @@ COHPACK_FLATTEN void System::wall_forces_near(ThreadTally& tally) {
     const Pack R_i = gather<1>(R, ii);
     const SpherePlaneT<Pack> g{{load(n_x + e0), load(n_y + e0), load(n_z + e0)}, h, R_i};
     const KinematicsT<Pack> kin{gather3(v, ii), gather3(w, ii), zero3};
-    const TouchingResult<Pack> c = Model::evaluate_any(g, kin, wide_params(base, wall_const, ii),
-                                                       gather3(xi, hh), dt, gather<1>(spring, hh));
+    const ContactForces<Pack> c = Model::evaluate_any(g, kin, wide_params(base, wall_const, ii),
+                                                      gather3(xi, hh), dt, gather<1>(spring, hh));
     while (todo != 0) {
       const int l = __builtin_ctz(todo);
       todo &= todo - 1;
@@ -645,10 +643,10 @@ COHPACK_FLATTEN void System::wall_forces_near(ThreadTally& tally) {
     }
     count_and_deepest(c.d, R_i, in, touching, max_ratio);
   }
-  tally.E_diss = E_diss;
-  tally.W_coh = W_coh;
-  tally.touching += touching;
-  tally.max_overlap_ratio = max_ratio;
+  ws.E_diss = E_diss;
+  ws.W_coh = W_coh;
+  ws.touching += touching;
+  ws.max_overlap_ratio = max_ratio;
 }
 namespace {
 // The integrator's loops, kLanes particles at a time in the arrays' own layout: the Vec3 fields of
@@ -851,8 +849,8 @@ void System::find_near_walls() {
 // cost is mostly the contacts, so an entry within reach at the list build weighs kTouchWeight,
 // any other entry 1, a particle 1 (not the near skin: the near lists must not change a result). The
 // weights are those of the positions at the build, so the partition depends only on the list (a
-// restored System makes the same one). Equal entry counts left one thread 25% more contacts on the
-// dense bed.
+// restored System makes the same one). Equal entry counts leave one thread many more contacts
+// in a dense bed.
 void System::split_pairs() {
   constexpr double kTouchWeight = 4;
   const State& s = state_;
@@ -883,52 +881,52 @@ void System::split_pairs() {
     pair_split_[m] = std::min(N, std::max(pair_split_[m - 1], (pair_split_[m] + 4) / 8 * 8));
   // Each thread's list rows from the next thread's range on (its buffered rows).
   for (std::size_t m = 0; m < T; ++m) {
-    std::vector<std::uint32_t>& rows = tally_[m].far_rows;
+    std::vector<std::uint32_t>& rows = workspace_[m].far_rows;
     rows.clear();
-    const std::size_t far = pair_split_[m + 1];
-    for (std::size_t i = pair_split_[m]; i < far; ++i)
+    const std::size_t first_far_row = pair_split_[m + 1];
+    for (std::size_t i = pair_split_[m]; i < first_far_row; ++i)
       for (std::uint32_t e = nlist_.start[i]; e < nlist_.start[i + 1]; ++e)
-        if (nlist_.j[e] >= far) rows.push_back(nlist_.j[e]);
+        if (nlist_.j[e] >= first_far_row) rows.push_back(nlist_.j[e]);
     std::sort(rows.begin(), rows.end());
     rows.erase(std::unique(rows.begin(), rows.end()), rows.end());
-    ThreadTally& tally = tally_[m];
-    tally.ghost_x.resize(rows.size());
-    tally.ghost_v.resize(rows.size());
-    tally.ghost_w.resize(rows.size());
-    tally.ghost_R.resize(rows.size());
-    tally.f.resize(rows.size());
-    tally.t.resize(rows.size());
-    for (std::size_t g = 0; g < rows.size(); ++g) tally.ghost_R[g] = s.R[rows[g]];
+    ThreadWorkspace& ws = workspace_[m];
+    ws.ghost_x.resize(rows.size());
+    ws.ghost_v.resize(rows.size());
+    ws.ghost_w.resize(rows.size());
+    ws.ghost_R.resize(rows.size());
+    ws.f.resize(rows.size());
+    ws.t.resize(rows.size());
+    for (std::size_t g = 0; g < rows.size(); ++g) ws.ghost_R[g] = s.R[rows[g]];
   }
 }
 
-std::uint32_t System::ghost_of(const ThreadTally& tally, std::uint32_t j) {
-  const std::vector<std::uint32_t>& rows = tally.far_rows;
+std::uint32_t System::ghost_of(const ThreadWorkspace& ws, std::uint32_t j) {
+  const std::vector<std::uint32_t>& rows = ws.far_rows;
   return std::uint32_t(std::lower_bound(rows.begin(), rows.end(), j) - rows.begin());
 }
 
 template <class Visit>
 void System::for_far_rows_in(std::size_t b, std::size_t e, Visit visit) {
   for (int m = 0; m + 1 < threads_; ++m) {
-    ThreadTally& tally = tally_[std::size_t(m)];
-    const std::vector<std::uint32_t>& rows = tally.far_rows;
-    for (std::size_t g = ghost_of(tally, std::uint32_t(b)); g < rows.size() && rows[g] < e; ++g)
-      visit(tally, g, rows[g]);
+    ThreadWorkspace& ws = workspace_[std::size_t(m)];
+    const std::vector<std::uint32_t>& rows = ws.far_rows;
+    for (std::size_t g = ghost_of(ws, std::uint32_t(b)); g < rows.size() && rows[g] < e; ++g)
+      visit(ws, g, rows[g]);
   }
 }
 
 void System::fill_ghosts(std::size_t b, std::size_t e) {
   const State& s = state_;
-  for_far_rows_in(b, e, [&](ThreadTally& tally, std::size_t g, std::uint32_t r) {
-    tally.ghost_x[g] = s.x[r];
-    tally.ghost_v[g] = s.v[r];
-    tally.ghost_w[g] = s.w[r];
+  for_far_rows_in(b, e, [&](ThreadWorkspace& ws, std::size_t g, std::uint32_t r) {
+    ws.ghost_x[g] = s.x[r];
+    ws.ghost_v[g] = s.v[r];
+    ws.ghost_w[g] = s.w[r];
   });
 }
 
 // The list-derived data (thread split, near-wall list, pair constants) for the current list.
 void System::prepare_for_list() {
-  if (tally_.size() != std::size_t(threads_)) tally_.resize(std::size_t(threads_));
+  if (workspace_.size() != std::size_t(threads_)) workspace_.resize(std::size_t(threads_));
   if (pair_split_.size() != std::size_t(threads_) + 1 || nlist_.builds() != split_build_) {
     split_pairs();
     find_near_walls();
@@ -965,19 +963,19 @@ void System::force_phase(int me, bool rebuild_near) {
   State& s = state_;
   const std::size_t N = s.size();
   const int T = threads_;
-  ThreadTally& tally = tally_[std::size_t(me)];
-  const std::size_t far = pair_split_[std::size_t(me) + 1];
-  std::fill(tally.f.begin(), tally.f.end(), Vec3::Zero());
-  std::fill(tally.t.begin(), tally.t.end(), Vec3::Zero());
+  ThreadWorkspace& ws = workspace_[std::size_t(me)];
+  const std::size_t first_far_row = pair_split_[std::size_t(me) + 1];
+  std::fill(ws.f.begin(), ws.f.end(), Vec3::Zero());
+  std::fill(ws.t.begin(), ws.t.end(), Vec3::Zero());
   const PairSinks own{s.f.data(), s.t.data(), s.f.data(), s.t.data()};
-  const PairSinks ghost{s.f.data(), s.t.data(), tally.f.data(), tally.t.data()};
+  const PairSinks ghost{s.f.data(), s.t.data(), ws.f.data(), ws.t.data()};
   const Partners state_j{s.x.data(), s.v.data(), s.w.data(), s.R.data()};
-  const Partners ghost_j{tally.ghost_x.data(), tally.ghost_v.data(), tally.ghost_w.data(),
-                         tally.ghost_R.data()};
-  tally.contacts.clear();
-  tally.touching = 0;
-  tally.max_overlap_ratio = 0;
-  tally.E_diss = tally.W_coh = 0;
+  const Partners ghost_j{ws.ghost_x.data(), ws.ghost_v.data(), ws.ghost_w.data(),
+                         ws.ghost_R.data()};
+  ws.contacts.clear();
+  ws.touching = 0;
+  ws.max_overlap_ratio = 0;
+  ws.E_diss = ws.W_coh = 0;
   const bool record = record_;
   const auto p0 = clock::now();
   const std::size_t pb = pair_split_[std::size_t(me)], pe = pair_split_[std::size_t(me) + 1];
@@ -987,11 +985,11 @@ void System::force_phase(int me, bool rebuild_near) {
         using M = decltype(model);
         // The far rows' entries after the others: the same order on recording steps.
         if (record) {
-          pair_forces_recording<M>(pb, pe, far, false, own, tally);
-          if (far < N) pair_forces_recording<M>(pb, pe, far, true, ghost, tally);
+          pair_forces_recording<M>(pb, pe, first_far_row, false, own, ws);
+          if (first_far_row < N) pair_forces_recording<M>(pb, pe, first_far_row, true, ghost, ws);
         } else {
-          pair_forces_near<M>(tally.near, state_j, own, tally);
-          if (far < N) pair_forces_near<M>(tally.near_far, ghost_j, ghost, tally);
+          pair_forces_near<M>(ws.near, state_j, own, ws);
+          if (first_far_row < N) pair_forces_near<M>(ws.near_far, ghost_j, ghost, ws);
         }
       },
       pair_model_);
@@ -1000,14 +998,15 @@ void System::force_phase(int me, bool rebuild_near) {
     // rows only), so a thread waits for those, not for all: thread 0 goes straight on to its
     // walls and kick (a barrier here had made it wait out the other thread's pairs too).
     const std::uint64_t phase = force_phases_;
-    tally.pairs_done.done.store(phase, std::memory_order_release);
-    for (int k = 0; k < me; ++k) wait_until_reached(tally_[std::size_t(k)].pairs_done.done, phase);
+    ws.pairs_done.done.store(phase, std::memory_order_release);
+    for (int k = 0; k < me; ++k)
+      wait_until_reached(workspace_[std::size_t(k)].pairs_done.done, phase);
   }
   const auto p1 = clock::now();
   if (me == 0) timers_.pairs += seconds(p1 - p0);
   const std::size_t b = chunk_begin(me), e = chunk_begin(me + 1);
   // The earlier threads' buffers in thread order.
-  for_far_rows_in(b, e, [&](const ThreadTally& other, std::size_t g, std::uint32_t r) {
+  for_far_rows_in(b, e, [&](const ThreadWorkspace& other, std::size_t g, std::uint32_t r) {
     s.f[r] += other.f[g];
     s.t[r] += other.t[g];
   });
@@ -1015,13 +1014,13 @@ void System::force_phase(int me, bool rebuild_near) {
       [&](auto model) {
         using M = decltype(model);
         if (record) {
-          const auto by_particle = [](const NearWall& a, std::size_t i) { return a.i < i; };
+          const auto by_particle = [](const WallPair& a, std::size_t i) { return a.i < i; };
           const auto first = near_wall_.begin(), last = near_wall_.end();
           const auto wb = std::size_t(std::lower_bound(first, last, b, by_particle) - first);
           const auto we = std::size_t(std::lower_bound(first, last, e, by_particle) - first);
-          wall_forces_recording<M>(wb, we, tally);
+          wall_forces_recording<M>(wb, we, ws);
         } else {
-          wall_forces_near<M>(tally);
+          wall_forces_near<M>(ws);
         }
       },
       wall_model_);
@@ -1033,12 +1032,12 @@ void System::gather_tallies() {
   touching_ = 0;
   max_overlap_ratio_ = 0;
   contacts_.clear();
-  for (const ThreadTally& tally : tally_) {
-    touching_ += tally.touching;
-    max_overlap_ratio_ = std::max(max_overlap_ratio_, tally.max_overlap_ratio);
-    E_diss_ += tally.E_diss;
-    W_coh_ += tally.W_coh;
-    if (record_) contacts_.insert(contacts_.end(), tally.contacts.begin(), tally.contacts.end());
+  for (const ThreadWorkspace& ws : workspace_) {
+    touching_ += ws.touching;
+    max_overlap_ratio_ = std::max(max_overlap_ratio_, ws.max_overlap_ratio);
+    E_diss_ += ws.E_diss;
+    W_coh_ += ws.W_coh;
+    if (record_) contacts_.insert(contacts_.end(), ws.contacts.begin(), ws.contacts.end());
   }
 }
 
@@ -1097,16 +1096,16 @@ void System::step() {
     const auto [travel2, near_travel2] =
         kick_drift(s, b, e, g, half, dt, have_x0 ? x0.data() : nullptr, x_near);
     fill_ghosts(b, e);
-    tally_[std::size_t(me)].travel2 = travel2;
-    tally_[std::size_t(me)].near_travel2 = near_travel2;
+    workspace_[std::size_t(me)].travel2 = travel2;
+    workspace_[std::size_t(me)].near_travel2 = near_travel2;
     if (T > 1) {
 #pragma omp barrier
     }
     const auto t1 = clock::now();
     double travel_all = 0, near_travel_all = 0;
-    for (const ThreadTally& tally : tally_) {
-      travel_all = std::max(travel_all, tally.travel2);
-      near_travel_all = std::max(near_travel_all, tally.near_travel2);
+    for (const ThreadWorkspace& ws : workspace_) {
+      travel_all = std::max(travel_all, ws.travel2);
+      near_travel_all = std::max(near_travel_all, ws.near_travel2);
     }
     if (!have_x0 || nlist_.travel_needs_rebuild(travel_all)) {  // the same answer in all threads
 #pragma omp single
@@ -1185,7 +1184,7 @@ static std::size_t bytes(const std::vector<T, A>& v) {
 
 NearStats System::near_stats() const {
   NearStats n;
-  for (const ThreadTally& t : tally_) {
+  for (const ThreadWorkspace& t : workspace_) {
     n.pairs += t.near.used + t.near_far.used;
     n.walls += t.near_walls.used;
   }
@@ -1193,12 +1192,12 @@ NearStats System::near_stats() const {
   return n;
 }
 
-std::size_t System::NearPairs::bytes() const {
+std::size_t System::NearPairList::bytes() const {
   return cohpack::bytes(k) + cohpack::bytes(i) + cohpack::bytes(j) + cohpack::bytes(reach2) +
          cohpack::bytes(live);
 }
 
-std::size_t System::NearWalls::bytes() const {
+std::size_t System::NearWallList::bytes() const {
   std::size_t b = 0;
   for (const auto* a : {&i, &hist, &coord}) b += cohpack::bytes(*a);
   for (const auto* a : {&nx, &ny, &nz, &sign, &position, &reach}) b += cohpack::bytes(*a);
@@ -1213,7 +1212,7 @@ std::size_t System::memory_bytes() const {
   b += bytes(pair_const_) + bytes(wall_const_) + bytes(x_at_near_);
   b += bytes(wall_xi_) + bytes(wall_energy_) + bytes(near_wall_) + bytes(contacts_) +
        bytes(pair_split_);
-  for (const ThreadTally& t : tally_) {
+  for (const ThreadWorkspace& t : workspace_) {
     b += bytes(t.f) + bytes(t.t) + bytes(t.far_rows) + bytes(t.contacts);
     b += bytes(t.ghost_x) + bytes(t.ghost_v) + bytes(t.ghost_w) + bytes(t.ghost_R);
     b += t.near.bytes() + t.near_far.bytes() + t.near_walls.bytes();

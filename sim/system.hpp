@@ -168,7 +168,7 @@ class System {
   // reach + near_skin at it) and those holding a history (the loop erases it in order), in list
   // order, padded to whole batches of kLanes. The neighbour list keeps the histories; `live`
   // marks the entries that may hold one.
-  struct NearPairs {
+  struct NearPairList {
     std::vector<std::uint32_t> k, i, j;  // list entry, particles
     std::vector<double> reach2;          // (R_i + R_j + reach)^2 [m^2]; padding: -1
     std::vector<std::uint8_t> live;
@@ -179,7 +179,7 @@ class System {
   };
   // A thread's (particle, wall) pairs within R + reach + near_skin at the near build or holding
   // a history, likewise.
-  struct NearWalls {
+  struct NearWallList {
     std::vector<std::uint32_t> i, hist, coord;  // particle, 6 i + wall, 3 i + axis
     std::vector<double> nx, ny, nz, sign, position;
     std::vector<double> reach;  // R_i + reach [m]; padding: -inf
@@ -193,8 +193,7 @@ class System {
   // for the thread's own rows; for its far rows (in later threads' ranges) the thread's ghost
   // copies (index g), whose forces are added in after the pair phase. The ghosts are filled
   // after each drift: reading the far rows' own lines, which the other core writes twice a step,
-  // made every line cross between the cores twice a step (a 2-thread step ran 20% faster with
-  // the far pairs left out altogether).
+  // made every line cross between the cores twice a step (measured in bench/README.md).
   struct Partners {
     const Vec3 *x, *v, *w;
     const double* R;
@@ -204,7 +203,7 @@ class System {
     Vec3 *f_j, *t_j;  // the j side: the state, or the ghosts' forces
   };
   // Per-thread accumulators, reduced in a fixed order so results do not depend on timing.
-  struct ThreadTally {
+  struct ThreadWorkspace {
     std::vector<std::uint32_t> far_rows;          // rows of later threads' ranges its entries reach
     std::vector<Vec3> ghost_x, ghost_v, ghost_w;  // their positions and velocities, per step
     std::vector<double> ghost_R;
@@ -213,10 +212,10 @@ class System {
     std::size_t touching = 0;
     double max_overlap_ratio = 0;
     double E_diss = 0, W_coh = 0;
-    double travel2 = 0;        // largest squared travel of this thread's chunk since the list build
-    double near_travel2 = 0;   // the same since the near build
-    NearPairs near, near_far;  // entries with j in its own rows / in its far rows (j = ghost)
-    NearWalls near_walls;
+    double travel2 = 0;       // largest squared travel of this thread's chunk since the list build
+    double near_travel2 = 0;  // the same since the near build
+    NearPairList near, near_far;  // entries with j in its own rows / in its far rows (j = ghost)
+    NearWallList near_walls;
     // The number of the last force phase whose pairs this thread has finished, on a cache line
     // of its own (later threads wait on it). Copies take the value (a copy's phase count is the
     // original's).
@@ -252,31 +251,32 @@ class System {
     return {p.R_star, p.m_star, p.k_hooke, p.g_hooke, p.c_gn, p.c_gt};
   }
   void cache_pair_constants();
-  struct NearWall {
+  struct WallPair {
     std::uint32_t i;
     int wall;
   };
   // Recording steps: one contact at a time over the whole list, with a ContactRecord each.
-  // Rows [i_begin, i_end)'s entries with j below `far` (far_pass false) or from it on (true).
+  // Rows [i_begin, i_end)'s entries with j below `first_far_row` (far_pass false) or from it on
+  // (true).
   template <class Model>
-  void pair_forces_recording(std::size_t i_begin, std::size_t i_end, std::size_t far, bool far_pass,
-                             const PairSinks& out, ThreadTally& tally);
+  void pair_forces_recording(std::size_t i_begin, std::size_t i_end, std::size_t first_far_row,
+                             bool far_pass, const PairSinks& out, ThreadWorkspace& ws);
   template <class Model>
-  void wall_forces_recording(std::size_t k_begin, std::size_t k_end, ThreadTally& tally);
+  void wall_forces_recording(std::size_t k_begin, std::size_t k_end, ThreadWorkspace& ws);
   // Other steps: the near lists, kLanes contacts at a time (the same values and sums).
   void build_near(int me);
   template <class Model>
-  void pair_forces_near(NearPairs& list, const Partners& pj, const PairSinks& out,
-                        ThreadTally& tally);
+  void pair_forces_near(NearPairList& list, const Partners& pj, const PairSinks& out,
+                        ThreadWorkspace& ws);
   // Copy the far rows in [b, e) into the ghosts of the threads that read them.
   void fill_ghosts(std::size_t b, std::size_t e);
-  // The ghost index of far row j in tally's far rows (or of the first one from j on).
-  static std::uint32_t ghost_of(const ThreadTally& tally, std::uint32_t j);
-  // visit(tally, g, row) for every far row of every thread (in thread order) in [b, e).
+  // The ghost index of far row j in ws's far rows (or of the first one from j on).
+  static std::uint32_t ghost_of(const ThreadWorkspace& ws, std::uint32_t j);
+  // visit(ws, g, row) for every far row of every thread (in thread order) in [b, e).
   template <class Visit>
   void for_far_rows_in(std::size_t b, std::size_t e, Visit visit);
   template <class Model>
-  void wall_forces_near(ThreadTally& tally);
+  void wall_forces_near(ThreadWorkspace& ws);
   void find_near_walls();
   template <class Model>
   void add_elastic_energy(Energies& e) const;
@@ -303,7 +303,7 @@ class System {
   PairParams base_;  // run-wide constants; R*, m* filled per pair
   std::vector<Vec3> wall_xi_;
   std::vector<double> wall_energy_;  // tangential spring energy per particle per wall [J]
-  std::vector<NearWall> near_wall_;
+  std::vector<WallPair> near_wall_;
   std::vector<PairConst> pair_const_;  // aligned with the neighbour-list entries
   std::vector<PairConst> wall_const_;  // per particle; recomputed with the list-derived data
   std::vector<Vec3> x_at_near_;        // positions at the near build [m]
@@ -318,10 +318,10 @@ class System {
   int threads_ = 1;
   double skin_ = 0, near_skin_ = 0;  // resolved from params_ in the constructor [m]
   StepTimers timers_;
-  std::vector<ThreadTally> tally_;
+  std::vector<ThreadWorkspace> workspace_;
   std::vector<std::size_t> pair_split_;  // thread k takes i in [split[k], split[k+1])
   std::int64_t split_build_ = -1;        // list build the split was made for
-  std::uint64_t force_phases_ = 0;       // force evaluations begun (ThreadTally::pairs_done)
+  std::uint64_t force_phases_ = 0;       // force evaluations begun (ThreadWorkspace::pairs_done)
 };
 
 }  // namespace cohpack

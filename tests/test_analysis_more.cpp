@@ -479,7 +479,7 @@ every = 3e-5
   struct Watch : RunObserver {
     std::map<std::int64_t, WallForces> frames;
     std::vector<Sample> rows;
-    void on_frame(const Snapshot& s) override { frames[s.step] = wall_forces(*s.contacts); }
+    void on_frame(const ObservedFrame& s) override { frames[s.step] = wall_forces(*s.contacts); }
     void on_sample(const Sample& s) override { rows.push_back(s); }
   } watch;
   TimeSeriesWriter series(d / "timeseries.csv");

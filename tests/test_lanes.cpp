@@ -57,7 +57,7 @@ Draw draw(Rng& rng, int lane, const PairParams& base) {
 struct Flat {
   double v[21];
 };
-Flat flat(const TouchingResult<Pack>& a, int l) {
+Flat flat(const ContactForces<Pack>& a, int l) {
   return {{a.F_i.x[l], a.F_i.y[l], a.F_i.z[l], a.T_i.x[l], a.T_i.y[l], a.T_i.z[l],  a.T_j.x[l],
            a.T_j.y[l], a.T_j.z[l], a.xi.x[l],  a.xi.y[l],  a.xi.z[l],  a.F_t.x[l],  a.F_t.y[l],
            a.F_t.z[l], a.E_t[l],   a.F_n[l],   a.F_coh[l], a.d[l],     a.P_diss[l], a.P_coh[l]}};
@@ -113,16 +113,16 @@ void check_model(Rng& rng) {
     p.g_hooke = pack([](const Draw& d) { return d.p.g_hooke; });
     p.c_gn = pack([](const Draw& d) { return d.p.c_gn; });
     p.c_gt = pack([](const Draw& d) { return d.p.c_gt; });
-    const TouchingResult<Pack> all =
+    const ContactForces<Pack> all =
         Model::touching(g, k, p, pack3([](const Draw& d) { return d.xi; }), dt,
                         pack([](const Draw& d) { return d.E_t; }));
-    const TouchingResult<Pack> any =
+    const ContactForces<Pack> any =
         Model::evaluate_any(g, k, p, pack3([](const Draw& d) { return d.xi; }), dt,
                             pack([](const Draw& d) { return d.E_t; }));
     for (int l = 0; l < kLanes; ++l) {
       const Draw& d = c[l];
       const SphereSphere g1{d.n, d.r, d.R_i, d.R_j, 1.0 / d.r};
-      const TouchingResult<double> one =
+      const ContactForces<double> one =
           Model::touching(g1, Kinematics{d.v_rel, d.w_i, d.w_j}, d.p, d.xi, dt, d.E_t);
       const ContactResult full =
           Model::evaluate(g1, Kinematics{d.v_rel, d.w_i, d.w_j}, d.p, d.xi, dt, d.E_t);
@@ -184,8 +184,8 @@ void check_model(Rng& rng) {
     p.c_gt = pack([&](int l) { return c[l].p.c_gt; });
     const PackVec3 xi = pack3([&](int l) { return c[l].xi; });
     const Pack E_t = pack([&](int l) { return c[l].E_t; });
-    const TouchingResult<Pack> spheres = Model::evaluate_any(g, k, p, xi, dt, E_t);
-    const TouchingResult<Pack> walls = Model::evaluate_any(gw, kw, p, xi, dt, E_t);
+    const ContactForces<Pack> spheres = Model::evaluate_any(g, k, p, xi, dt, E_t);
+    const ContactForces<Pack> walls = Model::evaluate_any(gw, kw, p, xi, dt, E_t);
     for (int l = 0; l < kLanes; ++l) {
       const Draw& d = c[l];
       const SphereSphere g1{d.n, d.r, d.R_i, d.R_j, 1.0 / d.r};

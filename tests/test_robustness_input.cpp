@@ -322,7 +322,7 @@ TEST_CASE("run: run_simulation range-checks its step counts before any step", "[
   const cohpack::InitialBed bed = cohpack::make_initial_bed(scene);
   struct Count : cohpack::RunObserver {
     int frames = 0;
-    void on_frame(const cohpack::Snapshot&) override { ++frames; }
+    void on_frame(const cohpack::ObservedFrame&) override { ++frames; }
   };
   for (const auto& [t_end, every] :
        std::vector<std::pair<double, double>>{{1e300, 0.0},

@@ -43,7 +43,7 @@ namespace {
 // Slow at frame 0 (as a first render is), recording the progress reports' rates.
 class SlowStart : public RunObserver {
  public:
-  void on_frame(const Snapshot& s) override {
+  void on_frame(const ObservedFrame& s) override {
     if (s.frame == 0) std::this_thread::sleep_for(std::chrono::milliseconds(1500));
   }
   void on_progress(const Progress& p) override { rates.push_back(p.steps_per_second); }
@@ -92,7 +92,7 @@ model = "hooke"
     SlowStart& inner;
     std::atomic<bool>& flag;
     Stopper(SlowStart& i, std::atomic<bool>& f) : inner(i), flag(f) {}
-    void on_frame(const Snapshot& s) override { inner.on_frame(s); }
+    void on_frame(const ObservedFrame& s) override { inner.on_frame(s); }
     void on_progress(const Progress& p) override {
       inner.on_progress(p);
       if (inner.rates.size() >= 4) flag.store(true);

@@ -60,7 +60,7 @@ class OutputObserver : public RunObserver {
     if (cfg_.plots) ensure_directory(out_ / "plots");
   }
 
-  void on_frame(const Snapshot& snap) override {
+  void on_frame(const ObservedFrame& snap) override {
     const State& state = *snap.state;
     const std::vector<ContactRecord> no_contacts;
     const std::vector<ContactRecord>& contacts = snap.contacts ? *snap.contacts : no_contacts;
@@ -158,7 +158,7 @@ class OutputObserver : public RunObserver {
   const std::optional<voronoi::Voronoi>& final_voronoi() const { return final_voronoi_; }
 
  private:
-  void start(const Snapshot& snap, bool series) {
+  void start(const ObservedFrame& snap, bool series) {
     started_ = true;
     ensure_directory(out_);
     if (series) {

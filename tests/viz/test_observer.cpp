@@ -55,8 +55,8 @@ struct Run {
     scene.output.image_height = 240;
   }
 
-  Snapshot snap(int frame, double time, bool final) const {
-    Snapshot s;
+  ObservedFrame snap(int frame, double time, bool final) const {
+    ObservedFrame s;
     s.frame = frame;
     s.time = time;
     s.step = frame * 100;

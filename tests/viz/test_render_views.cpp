@@ -260,7 +260,7 @@ TEST_CASE("a run's views: force_network.png always, cut.png with \"cut\" in view
     scene.output.views = views;
     auto obs = viz::make_output_observer(scene, out);
     for (int f = 0; f < 2; ++f) {
-      Snapshot s;
+      ObservedFrame s;
       s.frame = f;
       s.time = 0.01 * f;
       s.step = f;
