@@ -823,6 +823,17 @@ int main(int argc, char** argv) {
   bool render_no_ssao = false;
   render->add_flag("--no-ssao", render_no_ssao,
                    "no ambient occlusion (the darkening of the crevices between spheres)");
+  std::string render_mapper = "imposter", render_zoom = "1";
+  render
+      ->add_option("--mapper", render_mapper,
+                   "how the spheres are drawn: imposter (ray-cast true spheres, the default) or "
+                   "glyph (polygon spheres, slower)")
+      ->type_name("imposter|glyph");
+  render
+      ->add_option("--zoom", render_zoom,
+                   "zoom on the camera fitted to the bed, towards its middle (e.g. 4 for a "
+                   "quarter of the width; default 1)")
+      ->type_name("F");
   render->add_option("--size", size, "image size WxH (default 1200x900)");
   render->add_option("-o,--out", png_out, "output PNG")->required();
 
@@ -904,6 +915,8 @@ int main(int argc, char** argv) {
       view.network = render_network;
       view.ssao = !render_no_ssao;
       if (render_cut_opt->count() > 0) view.cut = viz::parse_cut(render_cut, "--cut");
+      view.mapper = viz::parse_sphere_mapper(render_mapper, "--mapper");
+      view.zoom = viz::parse_zoom(render_zoom, "--zoom");
       return viz::render_frame_command(frame_file, color_by, camera, w, h, png_out, view);
     }
   } catch (const SceneError& e) {

@@ -11,3 +11,7 @@ add_executable(bench_voronoi bench_voronoi.cpp)
 target_link_libraries(bench_voronoi PRIVATE cohpack_voronoi)
 target_compile_definitions(bench_voronoi PRIVATE COHPACK_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 set_target_properties(bench_voronoi PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
+
+add_executable(bench_render bench_render.cpp)
+target_link_libraries(bench_render PRIVATE cohpack_viz)
+set_target_properties(bench_render PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)

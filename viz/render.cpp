@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -17,12 +18,14 @@
 #include <vtkDataArray.h>
 #include <vtkDoubleArray.h>
 #include <vtkFieldData.h>
+#include <vtkFloatArray.h>
 #include <vtkGenericOpenGLRenderWindow.h>
 #include <vtkGlyph3DMapper.h>
 #include <vtkImageData.h>
 #include <vtkLookupTable.h>
 #include <vtkMatrix4x4.h>
 #include <vtkNew.h>
+#include <vtkOpenGLSphereMapper.h>
 #include <vtkOutlineSource.h>
 #include <vtkPointData.h>
 #include <vtkPoints.h>
@@ -189,10 +192,15 @@ void preset(const std::string& name, double dir[3], double up[3]) {
   }
 }
 
-void require_camera(const RenderOptions& o) {
+void require_view(const RenderOptions& o) {
   if (!o.cut && std::find(camera_presets().begin(), camera_presets().end(), o.camera) ==
                     camera_presets().end())
     throw InputError("unknown camera '" + o.camera + "' (expected iso, front or top)");
+  if (!(o.zoom >= kMinZoom && o.zoom <= kMaxZoom)) {
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "zoom %g is outside [%g, %g]", o.zoom, kMinZoom, kMaxZoom);
+    throw InputError(buf);
+  }
 }
 
 // Zoom and centre the camera so that the corners of `bounds` fill `fill` of the viewport (of
@@ -327,17 +335,30 @@ void style_text(vtkTextProperty* tp) {
   tp->ShadowOff();
 }
 
-// Spheres at true radius: a unit sphere scaled by the radius array, coloured through `colours`
-// by the point array `array` (nullptr: the actor's own colour).
-vtkSmartPointer<vtkActor> sphere_actor(vtkPolyData* particles, vtkScalarsToColors* colours,
-                                       const char* array) {
+// Points coloured through `colours` by the point array `array`, or (nullptr) in the actor's
+// own colour.
+void set_colouring(vtkMapper* mapper, vtkScalarsToColors* colours, const char* array) {
+  if (colours && array) {
+    mapper->SetLookupTable(colours);
+    mapper->SetScalarModeToUsePointFieldData();
+    mapper->SelectColorArray(array);
+    mapper->SetColorModeToMapScalars();
+    mapper->ScalarVisibilityOn();
+    mapper->UseLookupTableScalarRangeOn();
+  } else {
+    mapper->ScalarVisibilityOff();
+  }
+}
+
+// Polygon spheres: a unit sphere scaled by the radius array, fewer facets for more spheres.
+vtkSmartPointer<vtkMapper> glyph_mapper(vtkPolyData* particles) {
   const vtkIdType n = particles->GetNumberOfPoints();
   vtkNew<vtkSphereSource> sphere;
   sphere->SetRadius(1.0);
   const int res = n <= 2000 ? 20 : n <= 20000 ? 14 : 8;
   sphere->SetThetaResolution(res);
   sphere->SetPhiResolution(res * 2 / 3 + 2);
-  vtkNew<vtkGlyph3DMapper> glyphs;
+  auto glyphs = vtkSmartPointer<vtkGlyph3DMapper>::New();
   glyphs->SetInputData(particles);
   glyphs->SetSourceConnection(sphere->GetOutputPort());
   glyphs->SetScaleArray("radius");
@@ -345,18 +366,46 @@ vtkSmartPointer<vtkActor> sphere_actor(vtkPolyData* particles, vtkScalarsToColor
   glyphs->SetScaleFactor(1.0);
   glyphs->ScalingOn();
   glyphs->OrientOff();
-  if (colours && array) {
-    glyphs->SetLookupTable(colours);
-    glyphs->SetScalarModeToUsePointFieldData();
-    glyphs->SelectColorArray(array);
-    glyphs->SetColorModeToMapScalars();
-    glyphs->ScalarVisibilityOn();
-    glyphs->UseLookupTableScalarRangeOn();
-  } else {
-    glyphs->ScalarVisibilityOff();
+  return glyphs;
+}
+
+// Ray-cast spheres (vtkOpenGLSphereMapper) at the points, of the radius array's radii, on a
+// shallow copy of the frame (its arrays shared, not changed) with two additions. VTK 9.1's
+// mapper reads the scale array's memory as floats whatever its type (a double array gives
+// garbage radii): a float copy of the radii. And it draws nothing for points without cells (a
+// cut's or another program's frame): a vertex cell per point when they are not all there.
+vtkSmartPointer<vtkMapper> imposter_mapper(vtkPolyData* particles) {
+  constexpr const char* kRadius = "radius_float32";
+  vtkDataArray* radius = particles->GetPointData()->GetArray("radius");
+  const vtkIdType n = particles->GetNumberOfPoints();
+  vtkNew<vtkFloatArray> r;
+  r->SetName(kRadius);
+  r->SetNumberOfTuples(n);
+  for (vtkIdType i = 0; i < n; ++i) r->SetValue(i, radius ? float(radius->GetTuple1(i)) : 0.0f);
+  auto input = vtkSmartPointer<vtkPolyData>::New();
+  input->ShallowCopy(particles);
+  input->GetPointData()->AddArray(r);
+  if (input->GetNumberOfVerts() != n) {
+    vtkNew<vtkCellArray> verts;
+    verts->AllocateExact(n, n);
+    for (vtkIdType i = 0; i < n; ++i) verts->InsertNextCell(1, &i);
+    input->SetVerts(verts);
   }
+  auto spheres = vtkSmartPointer<vtkOpenGLSphereMapper>::New();
+  spheres->SetInputData(input);
+  spheres->SetScaleArray(kRadius);
+  return spheres;
+}
+
+// Spheres at true radius, drawn by `mapper`, coloured through `colours` by the point array
+// `array` (nullptr: the actor's own colour).
+vtkSmartPointer<vtkActor> sphere_actor(vtkPolyData* particles, vtkScalarsToColors* colours,
+                                       const char* array, SphereMapper mapper) {
+  const vtkSmartPointer<vtkMapper> m =
+      mapper == SphereMapper::Glyph ? glyph_mapper(particles) : imposter_mapper(particles);
+  set_colouring(m, colours, array);
   auto actor = vtkSmartPointer<vtkActor>::New();
-  actor->SetMapper(glyphs);
+  actor->SetMapper(m);
   actor->GetProperty()->SetAmbient(0.15);
   actor->GetProperty()->SetDiffuse(0.85);
   actor->GetProperty()->SetSpecular(0.15);
@@ -437,6 +486,14 @@ std::string time_caption(vtkPolyData* particles) {
   return buf;
 }
 
+// "    zoom 4x" for a zoomed picture (its N is the whole frame's, not the spheres in view).
+std::string zoom_note(const RenderOptions& o) {
+  if (o.zoom == 1) return "";
+  char buf[48];
+  std::snprintf(buf, sizeof buf, "    zoom %.3gx", o.zoom);
+  return buf;
+}
+
 // The height the particles reach (a settled bed fills only the bottom of a tall box); the box
 // height when there are none.
 double bed_top(vtkPolyData* particles, const Box& box) {
@@ -479,6 +536,10 @@ void place_camera(Picture& pic, const RenderOptions& o, const Box& box, double t
   }
   // front and top: orthographic, like a drawing
   place_camera(pic, bounds, dir, up, !o.cut && o.camera != "iso");
+  if (o.zoom != 1) {
+    pic.scene->GetActiveCamera()->Zoom(o.zoom);
+    pic.scene->ResetCameraClippingRange(bounds);
+  }
 }
 
 // The mean of the point array radius (0 when there is none, or no particles).
@@ -527,7 +588,7 @@ vtkSmartPointer<vtkImageData> render_particles_image(vtkPolyData* frame, const B
         names += (names.empty() ? "" : ", ") + std::string(n);
     throw InputError("no point array '" + o.color_by + "' to colour by (arrays: " + names + ")");
   }
-  require_camera(o);
+  require_view(o);
   const vtkIdType n = frame->GetNumberOfPoints();
 
   // Colour range: the given one, or the array's range in this frame (magnitude for vectors);
@@ -558,7 +619,7 @@ vtkSmartPointer<vtkImageData> render_particles_image(vtkPolyData* frame, const B
   const vtkSmartPointer<vtkPolyData> particles =
       o.cut ? behind_cut(frame, box, *o.cut) : vtkSmartPointer<vtkPolyData>(frame);
   Picture pic(o.width, o.height, context);
-  pic.scene->AddActor(sphere_actor(particles, lut, o.color_by.c_str()));
+  pic.scene->AddActor(sphere_actor(particles, lut, o.color_by.c_str(), o.mapper));
   add_box_outline(pic, o, box);
   if (o.ssao) add_ambient_occlusion(pic, mean_radius(particles));
 
@@ -577,7 +638,7 @@ vtkSmartPointer<vtkImageData> render_particles_image(vtkPolyData* frame, const B
 
   std::string caption = o.caption;
   if (caption.empty()) {
-    caption = time_caption(frame);
+    caption = time_caption(frame) + zoom_note(o);
     if (o.cut)
       caption += "\n" + cut_caption(box, *o.cut) + ": " +
                  std::to_string(particles->GetNumberOfPoints()) + " behind it shown";
@@ -785,7 +846,7 @@ vtkSmartPointer<vtkImageData> render_force_network_image(vtkPolyData* particles,
   vtkDataArray* fnet = contacts->GetCellData()->GetArray("net_normal_force");
   if (!fnet)
     throw InputError("the contacts have no cell array 'net_normal_force' to draw the network by");
-  require_camera(o);
+  require_view(o);
   vtkDataArray* wall = contacts->GetCellData()->GetArray("wall");
 
   // The pair contacts, and the scale of the whole frame's (a cut shows a part of them).
@@ -821,7 +882,7 @@ vtkSmartPointer<vtkImageData> render_force_network_image(vtkPolyData* particles,
   // so blending them unsorted (no depth peeling, 8x slower on llvmpipe) gives the same picture.
   const vtkSmartPointer<vtkPolyData> kept =
       o.cut ? behind_cut(particles, box, *o.cut) : vtkSmartPointer<vtkPolyData>(particles);
-  vtkSmartPointer<vtkActor> ghosts = sphere_actor(kept, nullptr, nullptr);
+  vtkSmartPointer<vtkActor> ghosts = sphere_actor(kept, nullptr, nullptr, o.mapper);
   ghosts->GetProperty()->SetColor(0.55, 0.6, 0.65);
   ghosts->GetProperty()->SetOpacity(0.12);
   ghosts->GetProperty()->SetSpecular(0);
@@ -843,7 +904,7 @@ vtkSmartPointer<vtkImageData> render_force_network_image(vtkPolyData* particles,
                   "strong (f > <f> = %.3g N): %.0f%% of the load",
                   pairs.size(), scale.split.tensile, scale.split.strong, scale.split.compressive,
                   scale.split.mean_compressive, 100 * scale.split.strong_fraction_load);
-    caption = time_caption(particles) + "\n" + buf;
+    caption = time_caption(particles) + zoom_note(o) + "\n" + buf;
     if (o.cut) {
       std::snprintf(buf, sizeof buf, ": the %zu contacts behind it", strong.size() + weak.size());
       caption += "\n" + cut_caption(box, *o.cut) + buf;
@@ -874,6 +935,59 @@ Box frame_box(vtkPolyData* frame) {
     box.lz = bb[5];
   }
   return box;
+}
+
+RenderAgreement compare_renders(vtkImageData* a, vtkImageData* b) {
+  int da[3], db[3];
+  a->GetDimensions(da);
+  b->GetDimensions(db);
+  if (da[0] != db[0] || da[1] != db[1] || da[2] != 1 || db[2] != 1)
+    throw std::invalid_argument("compare_renders: images of different sizes");
+  const int ca = a->GetNumberOfScalarComponents(), cb = b->GetNumberOfScalarComponents();
+  if (a->GetScalarType() != VTK_UNSIGNED_CHAR || b->GetScalarType() != VTK_UNSIGNED_CHAR ||
+      ca < 3 || cb < 3)
+    throw std::invalid_argument("compare_renders: images are not 8-bit RGB");
+  // The scene viewport, below the caption (which hangs from the top, up to ~12% of the height).
+  const int w = int(kSceneWidth * da[0]), h = int(0.88 * da[1]);
+  const auto white = [](const unsigned char* p) { return p[0] > 250 && p[1] > 250 && p[2] > 250; };
+  long both = 0, either = 0;
+  double sum = 0;
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const auto* p = static_cast<const unsigned char*>(a->GetScalarPointer(x, y, 0));
+      const auto* q = static_cast<const unsigned char*>(b->GetScalarPointer(x, y, 0));
+      const bool in_a = !white(p), in_b = !white(q);
+      both += in_a && in_b;
+      either += in_a || in_b;
+      for (int c = 0; c < 3; ++c) sum += std::abs(int(p[c]) - int(q[c]));
+    }
+  RenderAgreement r;
+  r.silhouette_iou = either > 0 ? double(both) / double(either) : 1.0;
+  r.mean_difference = w > 0 && h > 0 ? sum / (3.0 * 255.0 * double(w) * double(h)) : 0.0;
+  return r;
+}
+
+SphereMapper parse_sphere_mapper(const std::string& text, const std::string& flag) {
+  if (text == "imposter") return SphereMapper::Imposter;
+  if (text == "glyph") return SphereMapper::Glyph;
+  throw InputError(flag + " '" + text + "': expected imposter or glyph");
+}
+
+double parse_zoom(const std::string& text, const std::string& flag) {
+  std::size_t used = 0;
+  double v = 0;
+  try {
+    v = std::stod(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used == 0 || used != text.size() || !std::isfinite(v) || v < kMinZoom || v > kMaxZoom) {
+    char range[64];
+    std::snprintf(range, sizeof range, "a number in [%g, %g]", kMinZoom, kMaxZoom);
+    throw InputError(flag + " '" + text + "': expected " + range +
+                     " (the camera's zoom on the whole bed, e.g. 4)");
+  }
+  return v;
 }
 
 std::pair<int, int> parse_image_size(const std::string& text) {
@@ -962,6 +1076,8 @@ int render_frame_command(const std::filesystem::path& frame, const std::string& 
   o.height = height;
   o.cut = view.cut;
   o.ssao = view.ssao;
+  o.mapper = view.mapper;
+  o.zoom = view.zoom;
   if (!view.network) {
     render_particles(pd, box, o, out_png);
     return 0;

@@ -40,7 +40,24 @@ struct RenderOptions {
   // The height from the floor that the camera frames (a movie keeps one); 0: this frame's bed
   // top.
   double view_top = 0;
+  // How the spheres are drawn (viz.hpp): imposters by default, the same picture as polygon
+  // glyphs to within a few levels per channel at a fraction of the time and memory.
+  SphereMapper mapper = SphereMapper::Imposter;
+  // Zoom on the camera fitted to the box (or the cut), towards the middle of the picture: 4
+  // shows a quarter of the width, so a large bed's spheres are several pixels wide. In
+  // [kMinZoom, kMaxZoom] (viz.hpp).
+  double zoom = 1;
 };
+
+// How closely two renders of one frame agree: the silhouettes (the pixels that are not the white
+// background) compared as sets, and the colours pixel by pixel. Over the scene part of the image
+// (left of the colour-bar strip, below the caption), which holds the particles.
+struct RenderAgreement {
+  double silhouette_iou = 0;   // |A and B| / |A or B| of the non-white pixels, 1 if both empty
+  double mean_difference = 0;  // mean |a - b| over all pixels and the 3 channels, in [0, 1]
+};
+// Throws std::invalid_argument when the images differ in size or are not 8-bit RGB(A).
+RenderAgreement compare_renders(vtkImageData* a, vtkImageData* b);
 
 // The labels of a colour bar over [lo, hi]: "nice" round values (steps of 1, 2, 2.5 or 5 x 10^k)
 // written with just enough digits that no two read alike. A narrow range (its width under 1% of

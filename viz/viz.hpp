@@ -58,6 +58,20 @@ struct CutPlane {
 // axis is not x or y, the fraction not a number or outside [0, 1].
 CutPlane parse_cut(const std::string& text, const std::string& flag = "--cut");
 
+// How the spheres are drawn (viz/render.hpp, RenderOptions::mapper). Imposter: one
+// screen-facing triangle per sphere whose fragment shader ray-casts the true sphere
+// (vtkOpenGLSphereMapper): exact outline, depth and normal at every pixel, a small fixed cost per
+// sphere. Glyph: a polygon sphere (vtkSphereSource) per particle (vtkGlyph3DMapper), the
+// renderer of the builds before imposters; 3-5x slower on large beds and coarser there (fewer
+// facets per sphere).
+enum class SphereMapper { Imposter, Glyph };
+// "imposter" / "glyph" -> SphereMapper. Throws InputError naming `flag` and the text otherwise.
+SphereMapper parse_sphere_mapper(const std::string& text, const std::string& flag = "--mapper");
+// The camera zoom of `cohpack render --zoom`: a number in [kMinZoom, kMaxZoom]. Throws
+// InputError naming `flag` and the text otherwise.
+inline constexpr double kMinZoom = 0.1, kMaxZoom = 100;
+double parse_zoom(const std::string& text, const std::string& flag = "--zoom");
+
 // What `cohpack render` draws: the particles coloured by an array (the default), or the force
 // network (`--network`, from the contacts_NNNNNN.vtp beside the frame); either of them cut away
 // (`--cut`).
@@ -65,12 +79,15 @@ struct FrameView {
   bool network = false;
   std::optional<CutPlane> cut;
   bool ssao = true;  // ambient occlusion on the spheres (`--no-ssao`: off; viz/render.hpp)
+  SphereMapper mapper = SphereMapper::Imposter;  // `--mapper`
+  double zoom = 1;                               // `--zoom`: on the camera fitted to the box
 };
 
 // `cohpack render FRAME.vtp [--color-by ARRAY] [--camera iso|front|top] [--network]
-// [--cut AXIS=FRACTION] [--no-ssao] [--size WxH] -o out.png`. Returns 0. Throws InputError naming
-// the file (missing or unreadable .vtp, unknown array or camera, bad size, no contacts frame for
-// --network) and OutputError naming out.png when it cannot be written.
+// [--cut AXIS=FRACTION] [--no-ssao] [--mapper imposter|glyph] [--zoom F] [--size WxH] -o out.png`.
+// Returns 0. Throws InputError naming the file (missing or unreadable .vtp, unknown array or
+// camera, bad size or zoom, no contacts frame for --network) and OutputError naming out.png when
+// it cannot be written.
 int render_frame_command(const std::filesystem::path& frame, const std::string& color_by,
                          const std::string& camera, int width, int height,
                          const std::filesystem::path& out_png, const FrameView& view = {});
