@@ -1,13 +1,14 @@
 // The cost of a particle render by bed size and sphere mapper: for each N, a jittered lattice of
 // N spheres written as a cohpack frame, then read back and rendered (like `cohpack render`) once
-// with each mapper, each in a process of its own so that its peak memory is its own. Prints one
-// markdown table row per render, then how the two renders of each frame agree.
+// each way, each in a process of its own so that its peak memory is its own: glyphs, imposters
+// all drawn, imposters with the hidden ones left out (the default). Prints one markdown table row
+// per render, then each against the default: time and memory ratios, how the pictures agree.
 //
-//   build/bench/bench_render [--n N]... [--mapper imposter|glyph]... [--size WxH] [--no-ssao]
-//                            [--keep DIR]
+//   build/bench/bench_render [--n N]... [--mapper glyph|imposter-all|imposter]... [--size WxH]
+//                            [--no-ssao] [--keep DIR]
 //
-// Default: N = 1e3, 1e4, 1e5, 1e6, both mappers, 1200x900, ambient occlusion on (the default of
-// the renders). LP_NUM_THREADS (llvmpipe's rasteriser threads) is set to 1 unless it is set.
+// Default: N = 1e3, 1e4, 1e5, 1e6, all three ways, 1200x900, ambient occlusion on (the default
+// of the renders). LP_NUM_THREADS (llvmpipe's rasteriser threads) is set to 1 unless it is set.
 // --keep DIR keeps the PNGs there (bed_N_mapper.png).
 #include <sys/resource.h>
 #include <sys/wait.h>
@@ -42,9 +43,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
-constexpr double kRadius = 75e-6;       // [m], the paper's main beds
+constexpr double kRadius = 75e-6;            // [m], the paper's main beds
 constexpr double kSpacing = 2.04 * kRadius;  // lattice spacing: neighbours nearly touch
-constexpr double kDensity = 7874;       // iron [kg/m^3]
+constexpr double kDensity = 7874;            // iron [kg/m^3]
 
 // N spheres on a simple cubic lattice twice as wide as deep (nx = ny = 2 nz), filled layer by
 // layer from the floor; each centre moved by up to 0.2 R and each radius by up to 2% (no two
@@ -83,8 +84,7 @@ double cpu_seconds() {
   return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
 }
 double wall_seconds() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
-      .count();
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
 struct Timing {
@@ -133,15 +133,25 @@ vtkSmartPointer<vtkImageData> read_png(const fs::path& file) {
   return img;
 }
 
-const char* name(viz::SphereMapper m) {
-  return m == viz::SphereMapper::Glyph ? "glyph" : "imposter";
+// How a render draws its spheres: a mapper, and for imposters whether the hidden ones are left
+// out (the default) or all drawn.
+struct Variant {
+  viz::SphereMapper mapper;
+  bool cull = true;
+  const char* name() const {
+    return mapper == viz::SphereMapper::Glyph ? "glyph" : cull ? "imposter" : "imposter-all";
+  }
+};
+Variant parse_variant(const std::string& text) {
+  if (text == "imposter-all") return {viz::SphereMapper::Imposter, false};
+  return {viz::parse_sphere_mapper(text), true};
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
   std::vector<long> sizes;
-  std::vector<viz::SphereMapper> mappers;
+  std::vector<Variant> variants;
   int width = 1200, height = 900;
   bool ssao = true;
   fs::path keep;
@@ -152,7 +162,7 @@ int main(int argc, char** argv) {
       if (arg == "--n" && has_value)
         sizes.push_back(std::atol(argv[++a]));
       else if (arg == "--mapper" && has_value)
-        mappers.push_back(viz::parse_sphere_mapper(argv[++a]));
+        variants.push_back(parse_variant(argv[++a]));
       else if (arg == "--size" && has_value)
         std::tie(width, height) = viz::parse_image_size(argv[++a]);
       else if (arg == "--no-ssao")
@@ -161,7 +171,8 @@ int main(int argc, char** argv) {
         keep = argv[++a];
       else {
         std::fprintf(stderr,
-                     "usage: bench_render [--n N]... [--mapper imposter|glyph]... [--size WxH] "
+                     "usage: bench_render [--n N]... [--mapper glyph|imposter-all|imposter]... "
+                     "[--size WxH] "
                      "[--no-ssao] [--keep DIR]\n");
         return 2;
       }
@@ -171,7 +182,10 @@ int main(int argc, char** argv) {
     return 2;
   }
   if (sizes.empty()) sizes = {1000, 10000, 100000, 1000000};
-  if (mappers.empty()) mappers = {viz::SphereMapper::Glyph, viz::SphereMapper::Imposter};
+  if (variants.empty())
+    variants = {{viz::SphereMapper::Glyph},
+                {viz::SphereMapper::Imposter, false},
+                {viz::SphereMapper::Imposter}};
   setenv("LP_NUM_THREADS", "1", 0);
   unsetenv("DISPLAY");
   const fs::path dir = keep.empty() ? fs::temp_directory_path() /
@@ -185,7 +199,7 @@ int main(int argc, char** argv) {
   std::printf("| --- | --- | --- | --- | --- | --- | --- |\n");
   struct Row {
     long n;
-    viz::SphereMapper mapper;
+    std::string variant;
     Timing t;
     long rss;
   };
@@ -199,18 +213,18 @@ int main(int argc, char** argv) {
     if (!in_child(
             [&] {
               const Bed bed = jittered_lattice(n);
-              viz::write_vtp(viz::particles_polydata(bed.state,
-                                                     std::vector<int>(bed.state.size(), 6), 0.0,
-                                                     bed.box, &bed.stress),
-                             frame);
+              viz::write_vtp(
+                  viz::particles_polydata(bed.state, std::vector<int>(bed.state.size(), 6), 0.0,
+                                          bed.box, &bed.stress),
+                  frame);
               return 1;
             },
             written, rss)) {
       std::fprintf(stderr, "bench_render: cannot write the %ld-sphere frame\n", n);
       return 1;
     }
-    for (viz::SphereMapper m : mappers) {
-      const fs::path png = dir / ("bed_" + std::to_string(n) + "_" + name(m) + ".png");
+    for (const Variant& v : variants) {
+      const fs::path png = dir / ("bed_" + std::to_string(n) + "_" + v.name() + ".png");
       Timing t;
       const bool ok = in_child(
           [&] {
@@ -222,7 +236,8 @@ int main(int argc, char** argv) {
             o.width = width;
             o.height = height;
             o.ssao = ssao;
-            o.mapper = m;
+            o.mapper = v.mapper;
+            o.cull_hidden = v.cull;
             const Box box = viz::frame_box(pd);
             w0 = wall_seconds();
             const double c0 = cpu_seconds();
@@ -236,29 +251,37 @@ int main(int argc, char** argv) {
           },
           t, rss);
       if (!ok) {
-        std::printf("| %ld | %s | failed | | | | |\n", n, name(m));
+        std::printf("| %ld | %s | failed | | | | |\n", n, v.name());
         ++failures;
         continue;
       }
-      std::printf("| %ld | %s | %.2f | %.2f | %.2f | %.2f | %.0f |\n", n, name(m), t.read,
+      std::printf("| %ld | %s | %.2f | %.2f | %.2f | %.2f | %.0f |\n", n, v.name(), t.read,
                   t.render_wall, t.render_cpu, t.png, double(rss) / 1e6);
-      rows.push_back({n, m, t, rss});
+      rows.push_back({n, v.name(), t, rss});
     }
   }
 
-  // Glyph against imposter, frame by frame: the ratios and how the pictures agree.
-  std::printf("\n| N | glyph / imposter render CPU | glyph / imposter max RSS | silhouette IoU | "
-              "mean channel difference [/255] |\n| --- | --- | --- | --- | --- |\n");
+  // Each variant against the imposters (the default), frame by frame: the ratios and how the
+  // pictures agree.
+  std::printf(
+      "\n| N | variant | render CPU / imposter's | max RSS / imposter's | silhouette IoU | "
+      "mean channel difference [/255] |\n| --- | --- | --- | --- | --- | --- |\n");
   for (long n : sizes) {
-    const Row *g = nullptr, *i = nullptr;
+    const Row* ref = nullptr;
     for (const Row& r : rows)
-      if (r.n == n) (r.mapper == viz::SphereMapper::Glyph ? g : i) = &r;
-    if (!g || !i) continue;
-    const viz::RenderAgreement a =
-        viz::compare_renders(read_png(dir / ("bed_" + std::to_string(n) + "_glyph.png")),
-                             read_png(dir / ("bed_" + std::to_string(n) + "_imposter.png")));
-    std::printf("| %ld | %.2f | %.2f | %.4f | %.2f |\n", n, g->t.render_cpu / i->t.render_cpu,
-                double(g->rss) / double(i->rss), a.silhouette_iou, 255 * a.mean_difference);
+      if (r.n == n && r.variant == "imposter") ref = &r;
+    if (!ref) continue;
+    const auto png = [&](const std::string& v) {
+      return read_png(dir / ("bed_" + std::to_string(n) + "_" + v + ".png"));
+    };
+    const vtkSmartPointer<vtkImageData> ref_image = png("imposter");
+    for (const Row& r : rows) {
+      if (r.n != n || &r == ref) continue;
+      const viz::RenderAgreement a = viz::compare_renders(png(r.variant), ref_image);
+      std::printf("| %ld | %s | %.2f | %.2f | %.4f | %.2f |\n", n, r.variant.c_str(),
+                  r.t.render_cpu / ref->t.render_cpu, double(r.rss) / double(ref->rss),
+                  a.silhouette_iou, 255 * a.mean_difference);
+    }
   }
   if (keep.empty()) {
     std::error_code ec;

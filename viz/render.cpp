@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -369,27 +370,161 @@ vtkSmartPointer<vtkMapper> glyph_mapper(vtkPolyData* particles) {
   return glyphs;
 }
 
-// Ray-cast spheres (vtkOpenGLSphereMapper) at the points, of the radius array's radii, on a
-// shallow copy of the frame (its arrays shared, not changed) with two additions. VTK 9.1's
-// mapper reads the scale array's memory as floats whatever its type (a double array gives
-// garbage radii): a float copy of the radii. And it draws nothing for points without cells (a
-// cut's or another program's frame): a vertex cell per point when they are not all there.
-vtkSmartPointer<vtkMapper> imposter_mapper(vtkPolyData* particles) {
+// The spheres an opaque render through `ren`'s camera can show at some pixel: front to back,
+// a sphere is left out when at every pixel centre it could cover (the box around its outline,
+// from the corners of its bounding cube) a sphere kept before it is nearer (in depth along the
+// view) than its own nearest point. A kept sphere marks the pixel centres inside its
+// cross-section through its centre, parallel to the image plane (which projects to a circle
+// inside its outline), with its centre's depth: every ray through them meets its surface before
+// that depth. So what is left out is hidden at every pixel and the picture, ambient occlusion
+// included (it reads only the visible surfaces), is the same; in a packed bed all but the few
+// outer layers are hidden (a 1e6-sphere bed in the iso view keeps a tenth), and spheres outside
+// the picture (zoomed) are left out too.
+std::vector<vtkIdType> unhidden_spheres(vtkPolyData* particles, vtkDataArray* radius,
+                                        vtkRenderer* ren) {
+  const vtkIdType n = particles->GetNumberOfPoints();
+  int w = 0, h = 0, x0 = 0, y0 = 0;
+  ren->GetTiledSizeAndOrigin(&w, &h, &x0, &y0);
+  std::vector<vtkIdType> all(static_cast<std::size_t>(n));
+  for (vtkIdType i = 0; i < n; ++i) all[std::size_t(i)] = i;
+  if (w < 1 || h < 1 || !radius) return all;
+  vtkCamera* cam = ren->GetActiveCamera();
+  // The projection VTK renders with (vtkOpenGLCamera: the tiled aspect ratio).
+  vtkMatrix4x4* m = cam->GetCompositeProjectionTransformMatrix(ren->GetTiledAspectRatio(), -1, 1);
+  // The view's axes: the rows of its rotation (right, up, towards the eye).
+  vtkMatrix4x4* view = cam->GetViewTransformMatrix();
+  double eye[3], dop[3], up[3], right[3], clip[2];
+  cam->GetPosition(eye);
+  cam->GetClippingRange(clip);
+  for (int a = 0; a < 3; ++a) {
+    right[a] = view->GetElement(0, a);
+    up[a] = view->GetElement(1, a);
+    dop[a] = -view->GetElement(2, a);
+  }
+  // A world point to pixel coordinates (pixel k's centre at k + 0.5); false behind the eye.
+  const auto project = [&](const double p[3], double& px, double& py) {
+    const double in[4] = {p[0], p[1], p[2], 1.0};
+    double q[4];
+    m->MultiplyPoint(in, q);
+    if (!(q[3] > 0)) return false;
+    px = 0.5 * (q[0] / q[3] + 1) * w;
+    py = 0.5 * (q[1] / q[3] + 1) * h;
+    return true;
+  };
+  struct Sphere {
+    double near;  // depth of its nearest point along the view
+    vtkIdType id;
+  };
+  std::vector<Sphere> order;
+  order.reserve(std::size_t(n));
+  for (vtkIdType i = 0; i < n; ++i) {
+    double c[3];
+    particles->GetPoint(i, c);
+    const double d = (c[0] - eye[0]) * dop[0] + (c[1] - eye[1]) * dop[1] + (c[2] - eye[2]) * dop[2];
+    order.push_back({d - radius->GetTuple1(i), i});
+  }
+  std::sort(order.begin(), order.end(),
+            [](const Sphere& a, const Sphere& b) { return a.near < b.near; });
+
+  // The depth before which every pixel centre is covered; +inf where nothing is yet.
+  std::vector<float> depth(std::size_t(w) * std::size_t(h), std::numeric_limits<float>::infinity());
+  // Margins for the round-off of this projection against the GPU's, in pixels.
+  constexpr double kOuter = 0.25, kInner = 0.05;
+  std::vector<vtkIdType> keep;
+  for (const Sphere& s : order) {
+    double c[3];
+    particles->GetPoint(s.id, c);
+    const double r = radius->GetTuple1(s.id);
+    double lo[2] = {1e300, 1e300}, hi[2] = {-1e300, -1e300};
+    bool projectable = s.near > 0;
+    for (int k = 0; k < 8 && projectable; ++k) {
+      double p[3];
+      for (int a = 0; a < 3; ++a)
+        p[a] = c[a] + r * ((k & 1 ? 1 : -1) * right[a] + (k & 2 ? 1 : -1) * up[a] +
+                           (k & 4 ? 1 : -1) * dop[a]);
+      double px = 0, py = 0;
+      projectable = project(p, px, py);
+      lo[0] = std::min(lo[0], px);
+      hi[0] = std::max(hi[0], px);
+      lo[1] = std::min(lo[1], py);
+      hi[1] = std::max(hi[1], py);
+    }
+    if (!projectable) {  // at or behind the eye: drawn as it comes, no use as an occluder
+      keep.push_back(s.id);
+      continue;
+    }
+    // The pixel centres k + 0.5 inside [lo, hi] widened by the margin, within the picture.
+    const int i0 = std::max(0, int(std::ceil(lo[0] - 0.5 - kOuter)));
+    const int i1 = std::min(w - 1, int(std::floor(hi[0] - 0.5 + kOuter)));
+    const int j0 = std::max(0, int(std::ceil(lo[1] - 0.5 - kOuter)));
+    const int j1 = std::min(h - 1, int(std::floor(hi[1] - 0.5 + kOuter)));
+    if (i0 > i1 || j0 > j1) continue;  // outside the picture
+    bool seen = false;
+    for (int j = j0; j <= j1 && !seen; ++j)
+      for (int i = i0; i <= i1 && !seen; ++i)
+        seen = !(depth[std::size_t(j) * std::size_t(w) + std::size_t(i)] < s.near);
+    if (!seen) continue;
+    keep.push_back(s.id);
+    // Its cross-section: the circle around its centre's image through c + r up. Not for a
+    // sphere the clipping planes may cut.
+    const double d = s.near + r;
+    if (s.near <= clip[0] || d + r >= clip[1]) continue;
+    double cx = 0, cy = 0, ux = 0, uy = 0;
+    const double top[3] = {c[0] + r * up[0], c[1] + r * up[1], c[2] + r * up[2]};
+    if (!project(c, cx, cy) || !project(top, ux, uy)) continue;
+    const double rin = std::hypot(ux - cx, uy - cy) * (1 - 1e-6) - kInner;
+    if (!(rin > 0)) continue;
+    const float fd = float(d) * (1 + 1e-6f);  // rounded up: an upper bound still
+    for (int j = std::max(0, int(std::ceil(cy - rin - 0.5)));
+         j <= std::min(h - 1, int(std::floor(cy + rin - 0.5))); ++j) {
+      const double dy = j + 0.5 - cy, half = std::sqrt(std::max(0.0, rin * rin - dy * dy));
+      for (int i = std::max(0, int(std::ceil(cx - half - 0.5)));
+           i <= std::min(w - 1, int(std::floor(cx + half - 0.5))); ++i) {
+        float& z = depth[std::size_t(j) * std::size_t(w) + std::size_t(i)];
+        z = std::min(z, fd);
+      }
+    }
+  }
+  std::sort(keep.begin(), keep.end());  // the frame's order, as drawn without culling
+  return keep;
+}
+
+// Ray-cast spheres (vtkOpenGLSphereMapper) of the radius array's radii at the points `keep` of
+// the frame (all when null), coloured by `array` (nullptr: none), on a polydata of their own:
+// their points, a vertex cell each (the mapper draws nothing for points without cells), the
+// colour array and the radii as floats (VTK 9.1's mapper reads the scale array's memory as
+// floats whatever its type: a double array gives garbage radii).
+vtkSmartPointer<vtkMapper> imposter_mapper(vtkPolyData* particles, const char* array,
+                                           const std::vector<vtkIdType>* keep) {
   constexpr const char* kRadius = "radius_float32";
   vtkDataArray* radius = particles->GetPointData()->GetArray("radius");
-  const vtkIdType n = particles->GetNumberOfPoints();
+  vtkDataArray* colour = array ? particles->GetPointData()->GetArray(array) : nullptr;
+  const vtkIdType n = keep ? vtkIdType(keep->size()) : particles->GetNumberOfPoints();
+  const auto id = [&](vtkIdType k) { return keep ? (*keep)[std::size_t(k)] : k; };
+  vtkNew<vtkPoints> points;
+  points->SetDataTypeToDouble();
+  points->SetNumberOfPoints(n);
   vtkNew<vtkFloatArray> r;
   r->SetName(kRadius);
   r->SetNumberOfTuples(n);
-  for (vtkIdType i = 0; i < n; ++i) r->SetValue(i, radius ? float(radius->GetTuple1(i)) : 0.0f);
+  vtkNew<vtkCellArray> verts;
+  verts->AllocateExact(n, n);
+  for (vtkIdType k = 0; k < n; ++k) {
+    points->SetPoint(k, particles->GetPoint(id(k)));
+    r->SetValue(k, radius ? float(radius->GetTuple1(id(k))) : 0.0f);
+    verts->InsertNextCell(1, &k);
+  }
   auto input = vtkSmartPointer<vtkPolyData>::New();
-  input->ShallowCopy(particles);
+  input->SetPoints(points);
+  input->SetVerts(verts);
   input->GetPointData()->AddArray(r);
-  if (input->GetNumberOfVerts() != n) {
-    vtkNew<vtkCellArray> verts;
-    verts->AllocateExact(n, n);
-    for (vtkIdType i = 0; i < n; ++i) verts->InsertNextCell(1, &i);
-    input->SetVerts(verts);
+  if (colour) {
+    vtkSmartPointer<vtkDataArray> c = vtk::TakeSmartPointer(colour->NewInstance());
+    c->SetName(colour->GetName());
+    c->SetNumberOfComponents(colour->GetNumberOfComponents());
+    c->SetNumberOfTuples(n);
+    for (vtkIdType k = 0; k < n; ++k) c->SetTuple(k, id(k), colour);
+    input->GetPointData()->AddArray(c);
   }
   auto spheres = vtkSmartPointer<vtkOpenGLSphereMapper>::New();
   spheres->SetInputData(input);
@@ -398,11 +533,22 @@ vtkSmartPointer<vtkMapper> imposter_mapper(vtkPolyData* particles) {
 }
 
 // Spheres at true radius, drawn by `mapper`, coloured through `colours` by the point array
-// `array` (nullptr: the actor's own colour).
+// `array` (nullptr: the actor's own colour). `opaque_in`: the renderer, its camera placed, that
+// they are drawn opaque in; imposters hidden behind others in its picture are then left out
+// (unhidden_spheres). nullptr: all are drawn (translucent spheres show those behind them).
 vtkSmartPointer<vtkActor> sphere_actor(vtkPolyData* particles, vtkScalarsToColors* colours,
-                                       const char* array, SphereMapper mapper) {
-  const vtkSmartPointer<vtkMapper> m =
-      mapper == SphereMapper::Glyph ? glyph_mapper(particles) : imposter_mapper(particles);
+                                       const char* array, SphereMapper mapper,
+                                       vtkRenderer* opaque_in) {
+  vtkSmartPointer<vtkMapper> m;
+  if (mapper == SphereMapper::Glyph) {
+    m = glyph_mapper(particles);
+  } else if (opaque_in) {
+    const std::vector<vtkIdType> keep =
+        unhidden_spheres(particles, particles->GetPointData()->GetArray("radius"), opaque_in);
+    m = imposter_mapper(particles, colours ? array : nullptr, &keep);
+  } else {
+    m = imposter_mapper(particles, colours ? array : nullptr, nullptr);
+  }
   set_colouring(m, colours, array);
   auto actor = vtkSmartPointer<vtkActor>::New();
   actor->SetMapper(m);
@@ -619,7 +765,10 @@ vtkSmartPointer<vtkImageData> render_particles_image(vtkPolyData* frame, const B
   const vtkSmartPointer<vtkPolyData> particles =
       o.cut ? behind_cut(frame, box, *o.cut) : vtkSmartPointer<vtkPolyData>(frame);
   Picture pic(o.width, o.height, context);
-  pic.scene->AddActor(sphere_actor(particles, lut, o.color_by.c_str(), o.mapper));
+  // The camera first: the imposters are culled against it.
+  place_camera(pic, o, box, o.view_top > 0 ? o.view_top : bed_top(frame, box));
+  pic.scene->AddActor(sphere_actor(particles, lut, o.color_by.c_str(), o.mapper,
+                                   o.cull_hidden ? pic.scene.Get() : nullptr));
   add_box_outline(pic, o, box);
   if (o.ssao) add_ambient_occlusion(pic, mean_radius(particles));
 
@@ -644,7 +793,6 @@ vtkSmartPointer<vtkImageData> render_particles_image(vtkPolyData* frame, const B
                  std::to_string(particles->GetNumberOfPoints()) + " behind it shown";
   }
   add_caption(pic, caption);
-  place_camera(pic, o, box, o.view_top > 0 ? o.view_top : bed_top(frame, box));
   return pic.capture();
 }
 
@@ -882,7 +1030,7 @@ vtkSmartPointer<vtkImageData> render_force_network_image(vtkPolyData* particles,
   // so blending them unsorted (no depth peeling, 8x slower on llvmpipe) gives the same picture.
   const vtkSmartPointer<vtkPolyData> kept =
       o.cut ? behind_cut(particles, box, *o.cut) : vtkSmartPointer<vtkPolyData>(particles);
-  vtkSmartPointer<vtkActor> ghosts = sphere_actor(kept, nullptr, nullptr, o.mapper);
+  vtkSmartPointer<vtkActor> ghosts = sphere_actor(kept, nullptr, nullptr, o.mapper, nullptr);
   ghosts->GetProperty()->SetColor(0.55, 0.6, 0.65);
   ghosts->GetProperty()->SetOpacity(0.12);
   ghosts->GetProperty()->SetSpecular(0);

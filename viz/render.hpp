@@ -43,6 +43,10 @@ struct RenderOptions {
   // How the spheres are drawn (viz.hpp): imposters by default, the same picture as polygon
   // glyphs to within a few levels per channel at a fraction of the time and memory.
   SphereMapper mapper = SphereMapper::Imposter;
+  // Imposters only: leave out the spheres hidden behind others at every pixel (render.cpp,
+  // unhidden_spheres), the same picture for a fraction of the work on a large bed. false draws
+  // every sphere (to check that).
+  bool cull_hidden = true;
   // Zoom on the camera fitted to the box (or the cut), towards the middle of the picture: 4
   // shows a quarter of the width, so a large bed's spheres are several pixels wide. In
   // [kMinZoom, kMaxZoom] (viz.hpp).

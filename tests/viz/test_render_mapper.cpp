@@ -76,9 +76,8 @@ TEST_CASE("render agreement: silhouette IoU and mean channel difference over the
   CHECK(aa.silhouette_iou == 1.0);
   CHECK(aa.mean_difference == 0.0);
   // Outside the scene (the colour-bar strip, the caption band) does not count.
-  const viz::RenderAgreement strip =
-      viz::compare_renders(rect_image(100, 100, 85, 95, 10, 20, {0, 0, 0}),
-                           rect_image(100, 100, 0, 0, 0, 0, {0, 0, 0}));
+  const viz::RenderAgreement strip = viz::compare_renders(
+      rect_image(100, 100, 85, 95, 10, 20, {0, 0, 0}), rect_image(100, 100, 0, 0, 0, 0, {0, 0, 0}));
   CHECK(strip.silhouette_iou == 1.0);
   CHECK(strip.mean_difference == 0.0);
   CHECK_THROWS_AS(viz::compare_renders(a, rect_image(90, 100, 0, 0, 0, 0, {0, 0, 0})),
@@ -99,8 +98,9 @@ TEST_CASE("render: imposter and glyph spheres give the same picture", "[render][
     std::optional<viz::CutPlane> cut;
     bool ssao;
   };
-  for (const View& v : {View{"iso", "iso", {}, true}, View{"iso, no SSAO", "iso", {}, false},
-                        View{"top", "top", {}, true}, View{"cut x=0.5", "iso", viz::CutPlane{}, true}}) {
+  for (const View& v :
+       {View{"iso", "iso", {}, true}, View{"iso, no SSAO", "iso", {}, false},
+        View{"top", "top", {}, true}, View{"cut x=0.5", "iso", viz::CutPlane{}, true}}) {
     INFO(v.what);
     o.camera = v.camera;
     o.cut = v.cut;
@@ -109,7 +109,9 @@ TEST_CASE("render: imposter and glyph spheres give the same picture", "[render][
     const auto imposter = render(frame, bed.box, o, viz::SphereMapper::Imposter);
     const viz::RenderAgreement a = viz::compare_renders(glyph, imposter);
     INFO("IoU " << a.silhouette_iou << ", mean difference " << 255 * a.mean_difference << "/255");
-    CHECK(a.silhouette_iou >= 0.99);
+    // Looking straight down this open lattice every sphere's outline is its own, and the glyph's
+    // 20-sided outline, inscribed in the circle, covers 1.6% less: IoU 0.986 at best there.
+    CHECK(a.silhouette_iou >= (v.camera == "top" && !v.cut ? 0.98 : 0.99));
     CHECK(a.mean_difference <= 8.0 / 255);
     CHECK(a.mean_difference > 0);  // two renderers: not the same pixels
   }
@@ -188,7 +190,8 @@ TEST_CASE("render command: --mapper and --zoom, bad values exit 2 naming the fla
   o.width = 480;
   o.height = 360;
   const auto same = [&](const std::string& file, const viz::RenderOptions& ro) {
-    return viz::compare_renders(vizt::read_png(tmp / file), viz::render_particles_image(back, bed.box, ro))
+    return viz::compare_renders(vizt::read_png(tmp / file),
+                                viz::render_particles_image(back, bed.box, ro))
                .mean_difference < 1e-3;
   };
   CHECK(same("default.png", o));  // imposters by default
@@ -208,4 +211,41 @@ TEST_CASE("render command: --mapper and --zoom, bad values exit 2 naming the fla
   }
   CHECK(viz::parse_sphere_mapper("glyph") == viz::SphereMapper::Glyph);
   CHECK(viz::parse_zoom("0.5") == 0.5);
+}
+
+TEST_CASE("render: leaving out the hidden imposters does not change the picture",
+          "[render][mapper]") {
+  vizt::no_display();
+  // A 14 x 12 x 8 block of touching spheres (most of them hidden from any side), two radii on
+  // the top layer so that its gaps show some of the layer below.
+  State s = vizt::lattice(14, 12, 8, 5e-5, 1e-9);
+  for (std::size_t i = s.size() - 14 * 12; i < s.size(); i += 2) s.R[i] = 3.5e-5;
+  const Box box{14e-4, 12e-4, 12e-4};
+  const auto frame = viz::particles_polydata(s, std::vector<int>(s.size(), 4), 0, box);
+  viz::RenderOptions o;
+  o.color_by = "force_magnitude";
+  o.width = 480;
+  o.height = 360;
+  struct View {
+    const char* what;
+    std::string camera;
+    std::optional<viz::CutPlane> cut;
+    double zoom;
+  };
+  for (const View& v : {View{"iso", "iso", {}, 1}, View{"top", "top", {}, 1},
+                        View{"front", "front", {}, 1}, View{"iso zoom 3", "iso", {}, 3},
+                        View{"cut y=0.4", "iso", viz::CutPlane{viz::CutAxis::Y, 0.4}, 1.5}}) {
+    INFO(v.what);
+    o.camera = v.camera;
+    o.cut = v.cut;
+    o.zoom = v.zoom;
+    o.cull_hidden = true;
+    const auto culled = viz::render_particles_image(frame, box, o);
+    o.cull_hidden = false;
+    const auto all = viz::render_particles_image(frame, box, o);
+    const viz::RenderAgreement a = viz::compare_renders(culled, all);
+    INFO("IoU " << a.silhouette_iou << ", mean difference " << 255 * a.mean_difference << "/255");
+    CHECK(a.silhouette_iou == 1.0);
+    CHECK(a.mean_difference < 1e-5);
+  }
 }
