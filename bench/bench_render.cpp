@@ -6,10 +6,12 @@
 //
 //   build/bench/bench_render [--n N]... [--mapper glyph|imposter-all|imposter]... [--size WxH]
 //                            [--no-ssao] [--keep DIR]
+//   build/bench/bench_render --compare A.png B.png
 //
 // Default: N = 1e3, 1e4, 1e5, 1e6, all three ways, 1200x900, ambient occlusion on (the default
 // of the renders). LP_NUM_THREADS (llvmpipe's rasteriser threads) is set to 1 unless it is set.
-// --keep DIR keeps the PNGs there (bed_N_mapper.png).
+// --keep DIR keeps the PNGs there (bed_N_mapper.png). --compare prints how two renders of one
+// frame (e.g. `cohpack render --mapper glyph` and the default of a run's frame) agree.
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -155,6 +157,12 @@ int main(int argc, char** argv) {
   int width = 1200, height = 900;
   bool ssao = true;
   fs::path keep;
+  if (argc == 4 && std::strcmp(argv[1], "--compare") == 0) {
+    const viz::RenderAgreement a = viz::compare_renders(read_png(argv[2]), read_png(argv[3]));
+    std::printf("silhouette IoU %.4f, mean channel difference %.2f/255\n", a.silhouette_iou,
+                255 * a.mean_difference);
+    return 0;
+  }
   try {
     for (int a = 1; a < argc; ++a) {
       const std::string arg = argv[a];
