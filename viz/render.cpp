@@ -378,16 +378,18 @@ vtkSmartPointer<vtkMapper> glyph_mapper(vtkPolyData* particles) {
 // inside its outline), with its centre's depth: every ray through them meets its surface before
 // that depth. So what is left out is hidden at every pixel and the picture, ambient occlusion
 // included (it reads only the visible surfaces), is the same; in a packed bed all but the few
-// outer layers are hidden (a 1e6-sphere bed in the iso view keeps a tenth), and spheres outside
-// the picture (zoomed) are left out too.
+// outer layers are hidden (of a 1e6-sphere bed in the iso view 3.7% are kept), and spheres
+// outside the picture (zoomed) are left out too.
 std::vector<vtkIdType> unhidden_spheres(vtkPolyData* particles, vtkDataArray* radius,
                                         vtkRenderer* ren) {
   const vtkIdType n = particles->GetNumberOfPoints();
   int w = 0, h = 0, x0 = 0, y0 = 0;
   ren->GetTiledSizeAndOrigin(&w, &h, &x0, &y0);
-  std::vector<vtkIdType> all(static_cast<std::size_t>(n));
-  for (vtkIdType i = 0; i < n; ++i) all[std::size_t(i)] = i;
-  if (w < 1 || h < 1 || !radius) return all;
+  if (w < 1 || h < 1 || !radius) {  // nothing to cull against: all of them
+    std::vector<vtkIdType> all(static_cast<std::size_t>(n));
+    for (vtkIdType i = 0; i < n; ++i) all[std::size_t(i)] = i;
+    return all;
+  }
   vtkCamera* cam = ren->GetActiveCamera();
   // The projection VTK renders with (vtkOpenGLCamera: the tiled aspect ratio).
   vtkMatrix4x4* m = cam->GetCompositeProjectionTransformMatrix(ren->GetTiledAspectRatio(), -1, 1);

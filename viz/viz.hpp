@@ -61,9 +61,9 @@ CutPlane parse_cut(const std::string& text, const std::string& flag = "--cut");
 // How the spheres are drawn (viz/render.hpp, RenderOptions::mapper). Imposter: one
 // screen-facing triangle per sphere whose fragment shader ray-casts the true sphere
 // (vtkOpenGLSphereMapper): exact outline, depth and normal at every pixel, a small fixed cost per
-// sphere. Glyph: a polygon sphere (vtkSphereSource) per particle (vtkGlyph3DMapper), the
-// renderer of the builds before imposters; 3-5x slower on large beds and coarser there (fewer
-// facets per sphere).
+// sphere (and the hidden ones are left out). Glyph: a polygon sphere (vtkSphereSource) per
+// particle (vtkGlyph3DMapper), the renderer of the builds before imposters: the same picture
+// (bench/README.md), 6x slower for 1e5 spheres and 20x for 1e6, with 4-5x the memory.
 enum class SphereMapper { Imposter, Glyph };
 // "imposter" / "glyph" -> SphereMapper. Throws InputError naming `flag` and the text otherwise.
 SphereMapper parse_sphere_mapper(const std::string& text, const std::string& flag = "--mapper");
