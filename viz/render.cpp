@@ -4,7 +4,9 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -17,12 +19,14 @@
 #include <vtkDataArray.h>
 #include <vtkDoubleArray.h>
 #include <vtkFieldData.h>
+#include <vtkFloatArray.h>
 #include <vtkGenericOpenGLRenderWindow.h>
 #include <vtkGlyph3DMapper.h>
 #include <vtkImageData.h>
 #include <vtkLookupTable.h>
 #include <vtkMatrix4x4.h>
 #include <vtkNew.h>
+#include <vtkOpenGLSphereMapper.h>
 #include <vtkOutlineSource.h>
 #include <vtkPointData.h>
 #include <vtkPoints.h>
@@ -189,10 +193,15 @@ void preset(const std::string& name, double dir[3], double up[3]) {
   }
 }
 
-void require_camera(const RenderOptions& o) {
+void require_view(const RenderOptions& o) {
   if (!o.cut && std::find(camera_presets().begin(), camera_presets().end(), o.camera) ==
                     camera_presets().end())
     throw InputError("unknown camera '" + o.camera + "' (expected iso, front or top)");
+  if (!(o.zoom >= kMinZoom && o.zoom <= kMaxZoom)) {
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "zoom %g is outside [%g, %g]", o.zoom, kMinZoom, kMaxZoom);
+    throw InputError(buf);
+  }
 }
 
 // Zoom and centre the camera so that the corners of `bounds` fill `fill` of the viewport (of
@@ -327,17 +336,30 @@ void style_text(vtkTextProperty* tp) {
   tp->ShadowOff();
 }
 
-// Spheres at true radius: a unit sphere scaled by the radius array, coloured through `colours`
-// by the point array `array` (nullptr: the actor's own colour).
-vtkSmartPointer<vtkActor> sphere_actor(vtkPolyData* particles, vtkScalarsToColors* colours,
-                                       const char* array) {
+// Points coloured through `colours` by the point array `array`, or (nullptr) in the actor's
+// own colour.
+void set_colouring(vtkMapper* mapper, vtkScalarsToColors* colours, const char* array) {
+  if (colours && array) {
+    mapper->SetLookupTable(colours);
+    mapper->SetScalarModeToUsePointFieldData();
+    mapper->SelectColorArray(array);
+    mapper->SetColorModeToMapScalars();
+    mapper->ScalarVisibilityOn();
+    mapper->UseLookupTableScalarRangeOn();
+  } else {
+    mapper->ScalarVisibilityOff();
+  }
+}
+
+// Polygon spheres: a unit sphere scaled by the radius array, fewer facets for more spheres.
+vtkSmartPointer<vtkMapper> glyph_mapper(vtkPolyData* particles) {
   const vtkIdType n = particles->GetNumberOfPoints();
   vtkNew<vtkSphereSource> sphere;
   sphere->SetRadius(1.0);
   const int res = n <= 2000 ? 20 : n <= 20000 ? 14 : 8;
   sphere->SetThetaResolution(res);
   sphere->SetPhiResolution(res * 2 / 3 + 2);
-  vtkNew<vtkGlyph3DMapper> glyphs;
+  auto glyphs = vtkSmartPointer<vtkGlyph3DMapper>::New();
   glyphs->SetInputData(particles);
   glyphs->SetSourceConnection(sphere->GetOutputPort());
   glyphs->SetScaleArray("radius");
@@ -345,18 +367,193 @@ vtkSmartPointer<vtkActor> sphere_actor(vtkPolyData* particles, vtkScalarsToColor
   glyphs->SetScaleFactor(1.0);
   glyphs->ScalingOn();
   glyphs->OrientOff();
-  if (colours && array) {
-    glyphs->SetLookupTable(colours);
-    glyphs->SetScalarModeToUsePointFieldData();
-    glyphs->SelectColorArray(array);
-    glyphs->SetColorModeToMapScalars();
-    glyphs->ScalarVisibilityOn();
-    glyphs->UseLookupTableScalarRangeOn();
-  } else {
-    glyphs->ScalarVisibilityOff();
+  return glyphs;
+}
+
+// The spheres an opaque render through `ren`'s camera can show at some pixel: front to back,
+// a sphere is left out when at every pixel centre it could cover (the box around its outline,
+// from the corners of its bounding cube) a sphere kept before it is nearer (in depth along the
+// view) than its own nearest point. A kept sphere marks the pixel centres inside its
+// cross-section through its centre, parallel to the image plane (which projects to a circle
+// inside its outline), with its centre's depth: every ray through them meets its surface before
+// that depth. So what is left out is hidden at every pixel and the picture, ambient occlusion
+// included (it reads only the visible surfaces), is the same; in a packed bed all but the few
+// outer layers are hidden (of a 1e6-sphere bed in the iso view 3.7% are kept), and spheres
+// outside the picture (zoomed) are left out too.
+std::vector<vtkIdType> unhidden_spheres(vtkPolyData* particles, vtkDataArray* radius,
+                                        vtkRenderer* ren) {
+  const vtkIdType n = particles->GetNumberOfPoints();
+  int w = 0, h = 0, x0 = 0, y0 = 0;
+  ren->GetTiledSizeAndOrigin(&w, &h, &x0, &y0);
+  if (w < 1 || h < 1 || !radius) {  // nothing to cull against: all of them
+    std::vector<vtkIdType> all(static_cast<std::size_t>(n));
+    for (vtkIdType i = 0; i < n; ++i) all[std::size_t(i)] = i;
+    return all;
   }
+  vtkCamera* cam = ren->GetActiveCamera();
+  // The projection VTK renders with (vtkOpenGLCamera: the tiled aspect ratio).
+  vtkMatrix4x4* m = cam->GetCompositeProjectionTransformMatrix(ren->GetTiledAspectRatio(), -1, 1);
+  // The view's axes: the rows of its rotation (right, up, towards the eye).
+  vtkMatrix4x4* view = cam->GetViewTransformMatrix();
+  double eye[3], dop[3], up[3], right[3], clip[2];
+  cam->GetPosition(eye);
+  cam->GetClippingRange(clip);
+  for (int a = 0; a < 3; ++a) {
+    right[a] = view->GetElement(0, a);
+    up[a] = view->GetElement(1, a);
+    dop[a] = -view->GetElement(2, a);
+  }
+  // A world point to pixel coordinates (pixel k's centre at k + 0.5); false behind the eye.
+  const auto project = [&](const double p[3], double& px, double& py) {
+    const double in[4] = {p[0], p[1], p[2], 1.0};
+    double q[4];
+    m->MultiplyPoint(in, q);
+    if (!(q[3] > 0)) return false;
+    px = 0.5 * (q[0] / q[3] + 1) * w;
+    py = 0.5 * (q[1] / q[3] + 1) * h;
+    return true;
+  };
+  struct Sphere {
+    double near;  // depth of its nearest point along the view
+    vtkIdType id;
+  };
+  std::vector<Sphere> order;
+  order.reserve(std::size_t(n));
+  for (vtkIdType i = 0; i < n; ++i) {
+    double c[3];
+    particles->GetPoint(i, c);
+    const double d = (c[0] - eye[0]) * dop[0] + (c[1] - eye[1]) * dop[1] + (c[2] - eye[2]) * dop[2];
+    order.push_back({d - radius->GetTuple1(i), i});
+  }
+  std::sort(order.begin(), order.end(),
+            [](const Sphere& a, const Sphere& b) { return a.near < b.near; });
+
+  // The depth before which every pixel centre is covered; +inf where nothing is yet.
+  std::vector<float> depth(std::size_t(w) * std::size_t(h), std::numeric_limits<float>::infinity());
+  // Margins for the round-off of this projection against the GPU's, in pixels.
+  constexpr double kOuter = 0.25, kInner = 0.05;
+  std::vector<vtkIdType> keep;
+  for (const Sphere& s : order) {
+    double c[3];
+    particles->GetPoint(s.id, c);
+    const double r = radius->GetTuple1(s.id);
+    double lo[2] = {1e300, 1e300}, hi[2] = {-1e300, -1e300};
+    bool projectable = s.near > 0;
+    for (int k = 0; k < 8 && projectable; ++k) {
+      double p[3];
+      for (int a = 0; a < 3; ++a)
+        p[a] = c[a] + r * ((k & 1 ? 1 : -1) * right[a] + (k & 2 ? 1 : -1) * up[a] +
+                           (k & 4 ? 1 : -1) * dop[a]);
+      double px = 0, py = 0;
+      projectable = project(p, px, py);
+      lo[0] = std::min(lo[0], px);
+      hi[0] = std::max(hi[0], px);
+      lo[1] = std::min(lo[1], py);
+      hi[1] = std::max(hi[1], py);
+    }
+    if (!projectable) {  // at or behind the eye: drawn as it comes, no use as an occluder
+      keep.push_back(s.id);
+      continue;
+    }
+    // The pixel centres k + 0.5 inside [lo, hi] widened by the margin, within the picture.
+    const int i0 = std::max(0, int(std::ceil(lo[0] - 0.5 - kOuter)));
+    const int i1 = std::min(w - 1, int(std::floor(hi[0] - 0.5 + kOuter)));
+    const int j0 = std::max(0, int(std::ceil(lo[1] - 0.5 - kOuter)));
+    const int j1 = std::min(h - 1, int(std::floor(hi[1] - 0.5 + kOuter)));
+    if (i0 > i1 || j0 > j1) continue;  // outside the picture
+    bool seen = false;
+    for (int j = j0; j <= j1 && !seen; ++j)
+      for (int i = i0; i <= i1 && !seen; ++i)
+        seen = !(depth[std::size_t(j) * std::size_t(w) + std::size_t(i)] < s.near);
+    if (!seen) continue;
+    keep.push_back(s.id);
+    // Its cross-section: the circle around its centre's image through c + r up. Not for a
+    // sphere the clipping planes may cut.
+    const double d = s.near + r;
+    if (s.near <= clip[0] || d + r >= clip[1]) continue;
+    double cx = 0, cy = 0, ux = 0, uy = 0;
+    const double top[3] = {c[0] + r * up[0], c[1] + r * up[1], c[2] + r * up[2]};
+    if (!project(c, cx, cy) || !project(top, ux, uy)) continue;
+    const double rin = std::hypot(ux - cx, uy - cy) * (1 - 1e-6) - kInner;
+    if (!(rin > 0)) continue;
+    const float fd = float(d) * (1 + 1e-6f);  // rounded up: an upper bound still
+    for (int j = std::max(0, int(std::ceil(cy - rin - 0.5)));
+         j <= std::min(h - 1, int(std::floor(cy + rin - 0.5))); ++j) {
+      const double dy = j + 0.5 - cy, half = std::sqrt(std::max(0.0, rin * rin - dy * dy));
+      for (int i = std::max(0, int(std::ceil(cx - half - 0.5)));
+           i <= std::min(w - 1, int(std::floor(cx + half - 0.5))); ++i) {
+        float& z = depth[std::size_t(j) * std::size_t(w) + std::size_t(i)];
+        z = std::min(z, fd);
+      }
+    }
+  }
+  std::sort(keep.begin(), keep.end());  // the frame's order, as drawn without culling
+  return keep;
+}
+
+// Ray-cast spheres (vtkOpenGLSphereMapper) of the radius array's radii at the points `keep` of
+// the frame (all when null), coloured by `array` (nullptr: none), on a polydata of their own:
+// their points, a vertex cell each (the mapper draws nothing for points without cells), the
+// colour array and the radii as floats (VTK 9.1's mapper reads the scale array's memory as
+// floats whatever its type: a double array gives garbage radii).
+vtkSmartPointer<vtkMapper> imposter_mapper(vtkPolyData* particles, const char* array,
+                                           const std::vector<vtkIdType>* keep) {
+  constexpr const char* kRadius = "radius_float32";
+  vtkDataArray* radius = particles->GetPointData()->GetArray("radius");
+  vtkDataArray* colour = array ? particles->GetPointData()->GetArray(array) : nullptr;
+  const vtkIdType n = keep ? vtkIdType(keep->size()) : particles->GetNumberOfPoints();
+  const auto id = [&](vtkIdType k) { return keep ? (*keep)[std::size_t(k)] : k; };
+  vtkNew<vtkPoints> points;
+  points->SetDataTypeToDouble();
+  points->SetNumberOfPoints(n);
+  vtkNew<vtkFloatArray> r;
+  r->SetName(kRadius);
+  r->SetNumberOfTuples(n);
+  vtkNew<vtkCellArray> verts;
+  verts->AllocateExact(n, n);
+  for (vtkIdType k = 0; k < n; ++k) {
+    points->SetPoint(k, particles->GetPoint(id(k)));
+    r->SetValue(k, radius ? float(radius->GetTuple1(id(k))) : 0.0f);
+    verts->InsertNextCell(1, &k);
+  }
+  auto input = vtkSmartPointer<vtkPolyData>::New();
+  input->SetPoints(points);
+  input->SetVerts(verts);
+  input->GetPointData()->AddArray(r);
+  if (colour) {
+    vtkSmartPointer<vtkDataArray> c = vtk::TakeSmartPointer(colour->NewInstance());
+    c->SetName(colour->GetName());
+    c->SetNumberOfComponents(colour->GetNumberOfComponents());
+    c->SetNumberOfTuples(n);
+    for (vtkIdType k = 0; k < n; ++k) c->SetTuple(k, id(k), colour);
+    input->GetPointData()->AddArray(c);
+  }
+  auto spheres = vtkSmartPointer<vtkOpenGLSphereMapper>::New();
+  spheres->SetInputData(input);
+  spheres->SetScaleArray(kRadius);
+  return spheres;
+}
+
+// Spheres at true radius, drawn by `mapper`, coloured through `colours` by the point array
+// `array` (nullptr: the actor's own colour). `opaque_in`: the renderer, its camera placed, that
+// they are drawn opaque in; imposters hidden behind others in its picture are then left out
+// (unhidden_spheres). nullptr: all are drawn (translucent spheres show those behind them).
+vtkSmartPointer<vtkActor> sphere_actor(vtkPolyData* particles, vtkScalarsToColors* colours,
+                                       const char* array, SphereMapper mapper,
+                                       vtkRenderer* opaque_in) {
+  vtkSmartPointer<vtkMapper> m;
+  if (mapper == SphereMapper::Glyph) {
+    m = glyph_mapper(particles);
+  } else if (opaque_in) {
+    const std::vector<vtkIdType> keep =
+        unhidden_spheres(particles, particles->GetPointData()->GetArray("radius"), opaque_in);
+    m = imposter_mapper(particles, colours ? array : nullptr, &keep);
+  } else {
+    m = imposter_mapper(particles, colours ? array : nullptr, nullptr);
+  }
+  set_colouring(m, colours, array);
   auto actor = vtkSmartPointer<vtkActor>::New();
-  actor->SetMapper(glyphs);
+  actor->SetMapper(m);
   actor->GetProperty()->SetAmbient(0.15);
   actor->GetProperty()->SetDiffuse(0.85);
   actor->GetProperty()->SetSpecular(0.15);
@@ -437,6 +634,14 @@ std::string time_caption(vtkPolyData* particles) {
   return buf;
 }
 
+// "    zoom 4x" for a zoomed picture (its N is the whole frame's, not the spheres in view).
+std::string zoom_note(const RenderOptions& o) {
+  if (o.zoom == 1) return "";
+  char buf[48];
+  std::snprintf(buf, sizeof buf, "    zoom %.3gx", o.zoom);
+  return buf;
+}
+
 // The height the particles reach (a settled bed fills only the bottom of a tall box); the box
 // height when there are none.
 double bed_top(vtkPolyData* particles, const Box& box) {
@@ -479,6 +684,10 @@ void place_camera(Picture& pic, const RenderOptions& o, const Box& box, double t
   }
   // front and top: orthographic, like a drawing
   place_camera(pic, bounds, dir, up, !o.cut && o.camera != "iso");
+  if (o.zoom != 1) {
+    pic.scene->GetActiveCamera()->Zoom(o.zoom);
+    pic.scene->ResetCameraClippingRange(bounds);
+  }
 }
 
 // The mean of the point array radius (0 when there is none, or no particles).
@@ -527,7 +736,7 @@ vtkSmartPointer<vtkImageData> render_particles_image(vtkPolyData* frame, const B
         names += (names.empty() ? "" : ", ") + std::string(n);
     throw InputError("no point array '" + o.color_by + "' to colour by (arrays: " + names + ")");
   }
-  require_camera(o);
+  require_view(o);
   const vtkIdType n = frame->GetNumberOfPoints();
 
   // Colour range: the given one, or the array's range in this frame (magnitude for vectors);
@@ -558,7 +767,10 @@ vtkSmartPointer<vtkImageData> render_particles_image(vtkPolyData* frame, const B
   const vtkSmartPointer<vtkPolyData> particles =
       o.cut ? behind_cut(frame, box, *o.cut) : vtkSmartPointer<vtkPolyData>(frame);
   Picture pic(o.width, o.height, context);
-  pic.scene->AddActor(sphere_actor(particles, lut, o.color_by.c_str()));
+  // The camera first: the imposters are culled against it.
+  place_camera(pic, o, box, o.view_top > 0 ? o.view_top : bed_top(frame, box));
+  pic.scene->AddActor(sphere_actor(particles, lut, o.color_by.c_str(), o.mapper,
+                                   o.cull_hidden ? pic.scene.Get() : nullptr));
   add_box_outline(pic, o, box);
   if (o.ssao) add_ambient_occlusion(pic, mean_radius(particles));
 
@@ -577,13 +789,12 @@ vtkSmartPointer<vtkImageData> render_particles_image(vtkPolyData* frame, const B
 
   std::string caption = o.caption;
   if (caption.empty()) {
-    caption = time_caption(frame);
+    caption = time_caption(frame) + zoom_note(o);
     if (o.cut)
       caption += "\n" + cut_caption(box, *o.cut) + ": " +
                  std::to_string(particles->GetNumberOfPoints()) + " behind it shown";
   }
   add_caption(pic, caption);
-  place_camera(pic, o, box, o.view_top > 0 ? o.view_top : bed_top(frame, box));
   return pic.capture();
 }
 
@@ -785,7 +996,7 @@ vtkSmartPointer<vtkImageData> render_force_network_image(vtkPolyData* particles,
   vtkDataArray* fnet = contacts->GetCellData()->GetArray("net_normal_force");
   if (!fnet)
     throw InputError("the contacts have no cell array 'net_normal_force' to draw the network by");
-  require_camera(o);
+  require_view(o);
   vtkDataArray* wall = contacts->GetCellData()->GetArray("wall");
 
   // The pair contacts, and the scale of the whole frame's (a cut shows a part of them).
@@ -821,7 +1032,7 @@ vtkSmartPointer<vtkImageData> render_force_network_image(vtkPolyData* particles,
   // so blending them unsorted (no depth peeling, 8x slower on llvmpipe) gives the same picture.
   const vtkSmartPointer<vtkPolyData> kept =
       o.cut ? behind_cut(particles, box, *o.cut) : vtkSmartPointer<vtkPolyData>(particles);
-  vtkSmartPointer<vtkActor> ghosts = sphere_actor(kept, nullptr, nullptr);
+  vtkSmartPointer<vtkActor> ghosts = sphere_actor(kept, nullptr, nullptr, o.mapper, nullptr);
   ghosts->GetProperty()->SetColor(0.55, 0.6, 0.65);
   ghosts->GetProperty()->SetOpacity(0.12);
   ghosts->GetProperty()->SetSpecular(0);
@@ -843,7 +1054,7 @@ vtkSmartPointer<vtkImageData> render_force_network_image(vtkPolyData* particles,
                   "strong (f > <f> = %.3g N): %.0f%% of the load",
                   pairs.size(), scale.split.tensile, scale.split.strong, scale.split.compressive,
                   scale.split.mean_compressive, 100 * scale.split.strong_fraction_load);
-    caption = time_caption(particles) + "\n" + buf;
+    caption = time_caption(particles) + zoom_note(o) + "\n" + buf;
     if (o.cut) {
       std::snprintf(buf, sizeof buf, ": the %zu contacts behind it", strong.size() + weak.size());
       caption += "\n" + cut_caption(box, *o.cut) + buf;
@@ -874,6 +1085,59 @@ Box frame_box(vtkPolyData* frame) {
     box.lz = bb[5];
   }
   return box;
+}
+
+RenderAgreement compare_renders(vtkImageData* a, vtkImageData* b) {
+  int da[3], db[3];
+  a->GetDimensions(da);
+  b->GetDimensions(db);
+  if (da[0] != db[0] || da[1] != db[1] || da[2] != 1 || db[2] != 1)
+    throw std::invalid_argument("compare_renders: images of different sizes");
+  const int ca = a->GetNumberOfScalarComponents(), cb = b->GetNumberOfScalarComponents();
+  if (a->GetScalarType() != VTK_UNSIGNED_CHAR || b->GetScalarType() != VTK_UNSIGNED_CHAR ||
+      ca < 3 || cb < 3)
+    throw std::invalid_argument("compare_renders: images are not 8-bit RGB");
+  // The scene viewport, below the caption (which hangs from the top, up to ~12% of the height).
+  const int w = int(kSceneWidth * da[0]), h = int(0.88 * da[1]);
+  const auto white = [](const unsigned char* p) { return p[0] > 250 && p[1] > 250 && p[2] > 250; };
+  long both = 0, either = 0;
+  double sum = 0;
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const auto* p = static_cast<const unsigned char*>(a->GetScalarPointer(x, y, 0));
+      const auto* q = static_cast<const unsigned char*>(b->GetScalarPointer(x, y, 0));
+      const bool in_a = !white(p), in_b = !white(q);
+      both += in_a && in_b;
+      either += in_a || in_b;
+      for (int c = 0; c < 3; ++c) sum += std::abs(int(p[c]) - int(q[c]));
+    }
+  RenderAgreement r;
+  r.silhouette_iou = either > 0 ? double(both) / double(either) : 1.0;
+  r.mean_difference = w > 0 && h > 0 ? sum / (3.0 * 255.0 * double(w) * double(h)) : 0.0;
+  return r;
+}
+
+SphereMapper parse_sphere_mapper(const std::string& text, const std::string& flag) {
+  if (text == "imposter") return SphereMapper::Imposter;
+  if (text == "glyph") return SphereMapper::Glyph;
+  throw InputError(flag + " '" + text + "': expected imposter or glyph");
+}
+
+double parse_zoom(const std::string& text, const std::string& flag) {
+  std::size_t used = 0;
+  double v = 0;
+  try {
+    v = std::stod(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used == 0 || used != text.size() || !std::isfinite(v) || v < kMinZoom || v > kMaxZoom) {
+    char range[64];
+    std::snprintf(range, sizeof range, "a number in [%g, %g]", kMinZoom, kMaxZoom);
+    throw InputError(flag + " '" + text + "': expected " + range +
+                     " (the camera's zoom on the whole bed, e.g. 4)");
+  }
+  return v;
 }
 
 std::pair<int, int> parse_image_size(const std::string& text) {
@@ -962,6 +1226,8 @@ int render_frame_command(const std::filesystem::path& frame, const std::string& 
   o.height = height;
   o.cut = view.cut;
   o.ssao = view.ssao;
+  o.mapper = view.mapper;
+  o.zoom = view.zoom;
   if (!view.network) {
     render_particles(pd, box, o, out_png);
     return 0;
