@@ -139,8 +139,15 @@ ColourBarLabels colour_bar_labels(double lo, double hi, bool integer, int max_la
     out.values.push_back(v);
   }
   if (out.values.empty()) out.values = {lo, hi};
-  // The fewest significant digits (at least 2) with which no two labels read alike.
-  for (int digits = integer ? 0 : 2; digits <= 17; ++digits) {
+  // The fewest significant digits (at least 2) with which no two labels read alike, and for
+  // labels from 1 to 999999 at least as many as their integer part has: %g would write 100..400
+  // as 1e+02..4e+02.
+  double magnitude = 0;
+  for (double v : out.values) magnitude = std::max(magnitude, std::abs(v - out.reference));
+  int min_digits = 2;
+  if (magnitude >= 1 && magnitude < 1e6)
+    min_digits = std::max(min_digits, int(std::floor(std::log10(magnitude))) + 1);
+  for (int digits = integer ? 0 : min_digits; digits <= 17; ++digits) {
     out.format = integer ? "%.0f" : (offset ? "%+." : "%.") + std::to_string(digits) + "g";
     out.labels.clear();
     for (double v : out.values) out.labels.push_back(printf_double(out.format, v - out.reference));
