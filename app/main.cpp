@@ -5,6 +5,7 @@
 #include <atomic>
 #include <csignal>
 #include <cstdio>
+#include <exception>
 #include <fstream>
 #include <iostream>
 #include <memory>
@@ -21,6 +22,8 @@
 #include "sim/check.hpp"
 #include "sim/checkpoint.hpp"
 #include "sim/fileio.hpp"
+#include "sim/input_file.hpp"
+#include "sim/memory.hpp"
 #include "sim/run.hpp"
 #include "sim/run_folder.hpp"
 #include "sim/state_io.hpp"
@@ -42,17 +45,41 @@ extern "C" void on_signal(int sig) {
   g_interrupt.store(true);
 }
 
-// From its construction to the process's exit, the signals that stop a run or a sweep cleanly (a
-// checkpoint, the outputs, exit 130) raise g_interrupt: Ctrl-C, kill, a hung-up terminal, and a
-// closed standard output (SIGPIPE: `cohpack run ... | head -1` stops the run rather than letting
-// it run on unread). A SIGHUP that was ignored when cohpack started (nohup) stays ignored. They are
-// never restored: a signal between the outputs and the exit (the sweep forwards the Ctrl-C its
-// runs got too; Slurm signals every process of a job) must not kill a finished command.
+// The signals that stop a command (exit 130) instead of killing it: Ctrl-C, Ctrl-\, kill, a
+// hung-up terminal, the user signals (Slurm's --signal), an alarm and the CPU time limit. Only
+// SIGKILL and the signals of a crash end cohpack otherwise.
+constexpr int kStopSignals[] = {SIGINT,  SIGTERM, SIGHUP,  SIGQUIT,
+                                SIGUSR1, SIGUSR2, SIGALRM, SIGXCPU};
+
+// Until a command takes them over (StopSignals), a stop signal ends it at once with exit 130,
+// after removing the temporaries of the files being written (sim/fileio.hpp): each output keeps
+// its previous content, as a failed write leaves it.
+extern "C" void quit_on_signal(int) {
+  remove_temporaries_in_progress();
+  _exit(kInterrupted);
+}
+
+// From main's start: every stop signal quits (a SIGHUP ignored when cohpack started, nohup,
+// stays ignored), and a closed standard output makes writes to it fail (EPIPE) rather than kill
+// (`cohpack check ... | head -1`); a run or sweep stops cleanly on it instead (StopSignals).
+void quit_on_stop_signals() {
+  for (const int sig : kStopSignals)
+    if (std::signal(sig, quit_on_signal) == SIG_IGN && sig == SIGHUP) std::signal(sig, SIG_IGN);
+  std::signal(SIGPIPE, SIG_IGN);
+}
+
+// From its construction to the process's exit, the stop signals stop a run, a sweep or a movie
+// cleanly (a checkpoint, the outputs, exit 130): they raise g_interrupt, and so does a closed
+// standard output (SIGPIPE: `cohpack run ... | head -1` stops the run rather than letting it run
+// on unread). A SIGHUP ignored when cohpack started stays ignored. They are never restored: a
+// signal between the outputs and the exit (the sweep forwards the Ctrl-C its runs got too; Slurm
+// signals every process of a job) must not kill a finished command.
 class StopSignals {
  public:
   StopSignals() {
-    for (const int sig : {SIGINT, SIGTERM, SIGHUP, SIGPIPE})
+    for (const int sig : kStopSignals)
       if (std::signal(sig, on_signal) == SIG_IGN && sig == SIGHUP) std::signal(sig, SIG_IGN);
+    std::signal(SIGPIPE, on_signal);
   }
   StopSignals(const StopSignals&) = delete;
   StopSignals& operator=(const StopSignals&) = delete;
@@ -69,6 +96,16 @@ std::string interrupted_by(int sig) {
       return "interrupted by SIGHUP (the terminal hung up)";
     case SIGPIPE:
       return "interrupted by SIGPIPE (standard output was closed)";
+    case SIGQUIT:
+      return "interrupted by SIGQUIT";
+    case SIGUSR1:
+      return "interrupted by SIGUSR1";
+    case SIGUSR2:
+      return "interrupted by SIGUSR2";
+    case SIGALRM:
+      return "interrupted by SIGALRM";
+    case SIGXCPU:
+      return "interrupted by SIGXCPU (the CPU time limit)";
     default:
       return "interrupted by a signal";
   }
@@ -167,12 +204,15 @@ class FreshStart : public RunObserver {
 // same run (same run.name) overwrites its own outputs.
 void refuse_foreign_results(const std::filesystem::path& out, const std::string& name, bool force) {
   const std::filesystem::path previous = out / "scene.toml";
-  if (force || !std::filesystem::exists(previous)) return;
-  std::string other;
-  try {
-    other = toml::parse_file(previous.string())["run"]["name"].value_or(std::string());
-  } catch (const toml::parse_error&) {
-    other = "(unreadable scene.toml)";
+  // A path the system cannot look at (too long, a link loop) fails as an output below (exit 4).
+  std::error_code ec;
+  if (force || !std::filesystem::exists(previous, ec)) return;
+  std::string other = "(unreadable scene.toml)";
+  if (unreadable_input(previous, kMaxSceneBytes).empty()) {
+    try {
+      other = toml::parse_file(previous.string())["run"]["name"].value_or(std::string());
+    } catch (const toml::parse_error&) {
+    }
   }
   if (other != name)
     throw OutputError(out.string() + " holds the results of run '" + other + "', not of '" + name +
@@ -294,8 +334,11 @@ int cmd_run(const RunRequest& req) {
   const bool resuming = !req.resume_dir.empty();
   std::optional<FolderLock> lock;  // held until the run has written its last output
   if (resuming) {
-    if (!std::filesystem::is_directory(req.resume_dir))
-      throw InputError("--resume " + req.resume_dir + ": no such run folder");
+    std::error_code ec;
+    if (!std::filesystem::is_directory(req.resume_dir, ec))
+      throw InputError(
+          "--resume " + req.resume_dir + ": " +
+          (ec && ec != std::errc::no_such_file_or_directory ? ec.message() : "no such run folder"));
     // Answered without the lock, so a finished run's folder says so even when read-only.
     if (const FolderState folder = read_folder_state(req.resume_dir); folder.finished()) {
       std::cout << req.resume_dir << ": the run has already finished (" << *folder.stop_reason
@@ -467,10 +510,12 @@ StateContext state_context(const std::filesystem::path& state, const std::string
   StateContext ctx;
   // A run folder holds summary.json; a frame sits one level down, in frames/.
   std::filesystem::path summary_file = state.parent_path() / "summary.json";
-  if (!std::filesystem::exists(summary_file))
+  std::error_code ec;
+  if (!std::filesystem::exists(summary_file, ec))
     summary_file = state.parent_path().parent_path() / "summary.json";
   nlohmann::json summary;
-  if (std::filesystem::exists(summary_file)) {
+  if (std::filesystem::exists(summary_file, ec)) {
+    require_data_file(summary_file, "the run's summary");
     std::ifstream in(summary_file);
     try {
       summary = nlohmann::json::parse(in);
@@ -534,7 +579,7 @@ int cmd_analyze(const AnalyzeRequest& req) {
   const bool json = req.json;
   const double density = req.density;
   const std::filesystem::path path(state);
-  if (!std::filesystem::is_regular_file(path)) throw InputError(state + ": no such state file");
+  require_data_file(path, "the state");
   const bool frame = path.extension() == ".vtp";
   if (!frame && path.extension() != ".csv")
     throw InputError(state + ": expected a state CSV (.csv) or a particle frame (.vtp)");
@@ -748,9 +793,24 @@ int main(int argc, char** argv) {
   // A file size limit (ulimit -f) must fail the write (exit 4, a message naming the file), not
   // kill the process and leave a temporary behind.
   std::signal(SIGXFSZ, SIG_IGN);
-  // Nor may a closed standard output (`cohpack check ... | head -1`): writes to it then fail
-  // with EPIPE. A run or sweep stops cleanly on it instead (StopSignals).
-  std::signal(SIGPIPE, SIG_IGN);
+  quit_on_stop_signals();
+  // An exception no handler below sees (one thrown in a solver thread or a destructor) ends the
+  // command with its message and exit 2 too, not with abort().
+  std::set_terminate([] {
+    std::string what = "an unknown exception";
+    if (const std::exception_ptr e = std::current_exception()) {
+      try {
+        std::rethrow_exception(e);
+      } catch (const std::exception& x) {
+        what = x.what();
+      } catch (...) {
+      }
+    }
+    remove_temporaries_in_progress();
+    std::fprintf(stderr, "error: %s (unexpected: please report it with the command)\n",
+                 what.c_str());
+    std::_Exit(kBadInput);
+  });
   CLI::App app{"cohpack: DEM packing of cohesive micro-sized particles"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "cohpack 0.1");
@@ -894,8 +954,22 @@ int main(int argc, char** argv) {
       o.fps = movie_fps;
       std::tie(o.width, o.height) = viz::parse_image_size(movie_size);
       o.ssao = !movie_no_ssao;
-      const viz::MovieResult m = viz::write_movie(movie_dir, movie_file, o, movie_progress_bar());
-      std::cout << movie_line(m, o.fps) << "\n";
+      // A stop signal abandons the movie after the frame being rendered (its temporary and the
+      // ffmpeg child are cleaned up by write_movie): an earlier movie stays as it was.
+      const StopSignals signals;
+      struct MovieStopped {};
+      const viz::MovieProgress bar = movie_progress_bar();
+      try {
+        const viz::MovieResult m = viz::write_movie(
+            movie_dir, movie_file, o, [&](std::size_t done, std::size_t total, double seconds) {
+              if (g_interrupt.load()) throw MovieStopped{};
+              bar(done, total, seconds);
+            });
+        std::cout << movie_line(m, o.fps) << "\n";
+      } catch (const MovieStopped&) {
+        std::cerr << "movie: " << interrupted_by(g_signal.load()) << "; nothing written\n";
+        return kInterrupted;
+      }
       return kOk;
     }
     if (*render) {
@@ -915,6 +989,22 @@ int main(int argc, char** argv) {
   } catch (const OutputError& e) {
     std::cerr << "error: " << e.what() << "\n";
     return kOutput;
+  } catch (const std::bad_alloc&) {
+    // An allocation the scene's estimate (sim/memory.hpp) did not foresee, or other processes
+    // took the memory meanwhile.
+    std::cerr << "error: out of memory (" << bytes_text(memory_limit().bytes) << ", "
+              << memory_limit().source
+              << "): the input needs more than the machine has free; use fewer particles or a "
+                 "smaller box\n";
+    return kBadInput;
+  } catch (const std::filesystem::filesystem_error& e) {
+    // A path the command was given that the system refuses to look at (too long, a symbolic link
+    // loop, a component that is not a folder): the writes themselves report exit 4 by name.
+    std::cerr << "error: " << e.path1().string() << ": " << e.code().message() << "\n";
+    return kBadInput;
+  } catch (const std::exception& e) {
+    std::cerr << "error: " << e.what() << " (unexpected: please report it with the command)\n";
+    return kBadInput;
   }
   return kBadInput;
 }

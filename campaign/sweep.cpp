@@ -14,6 +14,7 @@
 #include <sstream>
 #include <thread>
 
+#include "sim/convert.hpp"
 #include "sim/fileio.hpp"
 #include "sim/run.hpp"
 #include "sim/run_folder.hpp"
@@ -73,6 +74,8 @@ std::vector<Job> plan(const std::vector<fs::path>& inputs, const fs::path& runs_
 
 double progress(const Job& job) {
   if (run_state(job.out) == RunState::Finished) return 1.0;
+  std::error_code ec;  // a FIFO or device there would block the read: no progress known
+  if (!fs::is_regular_file(job.out / "timeseries.csv", ec)) return 0.0;
   std::ifstream in(job.out / "timeseries.csv", std::ios::binary);
   if (!in || job.t_end <= 0) return 0.0;
   in.seekg(0, std::ios::end);
@@ -250,7 +253,7 @@ Outcome run(std::vector<Job> jobs, const Options& opt, std::ostream& log) {
       log << buf;
       for (const Child& c : running)
         log << (c.job == running.front().job ? "  [" : ", ") << jobs[c.job].name << " "
-            << int(100 * progress(jobs[c.job])) << "%";
+            << clamp_index(100 * progress(jobs[c.job]), 101) << "%";
       log << (running.empty() ? "" : "]") << std::endl;
     }
   }

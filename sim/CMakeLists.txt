@@ -18,6 +18,7 @@ add_library(cohpack_sim STATIC
   check.cpp
   frame_arrays.cpp
   text.cpp
+  memory.cpp
   analysis.cpp
 )
 target_include_directories(cohpack_sim PUBLIC ${PROJECT_SOURCE_DIR})

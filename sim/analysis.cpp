@@ -12,6 +12,7 @@
 #include <numeric>
 #include <sstream>
 
+#include "sim/convert.hpp"
 #include "sim/fileio.hpp"
 #include "sim/state_io.hpp"
 
@@ -20,6 +21,23 @@ namespace cohpack::analysis {
 namespace {
 
 constexpr double kPi = std::numbers::pi;
+
+// The most slices of a profile, bins of an RDF, columns of the bed height: 2^24, 128 MB of
+// doubles. A bed needing more (a box of 1e300 m, or analyze --box for one) is refused by name.
+constexpr std::size_t kMaxSlices = std::size_t(1) << 24;
+constexpr const char* kBoxTooLarge =
+    " (a box far larger than its particles: check box.lx/ly/lz, or analyze --box)";
+
+// The slices [first, last] of n slices of height w from 0 that the interval [lo, hi] meets, or
+// nullopt when it lies wholly below or above them (or is NaN).
+struct SliceSpan {
+  std::size_t first, last;
+};
+std::optional<SliceSpan> slices_spanned(double lo, double hi, double w, std::size_t n) {
+  const double k0 = std::floor(lo / w), k1 = std::floor(hi / w);
+  if (!(k1 >= 0.0 && k0 <= double(n - 1))) return std::nullopt;
+  return SliceSpan{clamp_index(k0, n), clamp_index(k1, n)};
+}
 
 double sphere_volume(double R) {
   return 4.0 / 3.0 * kPi * R * R * R;
@@ -118,11 +136,11 @@ void for_each_pair_within(const Vec3Array& x, const std::vector<std::size_t>& id
   Vec3 width;
   for (int a = 0; a < 3; ++a) {
     const double ext = hi[a] - lo[a];
-    dims[a] = std::clamp<long>(long(std::floor(ext / cutoff)), 1, 100);
+    dims[a] = std::max(1L, clamp_index(std::floor(ext / cutoff), 101L));
     width[a] = ext > 0 ? ext / double(dims[a]) : 1.0;
   }
   const auto cell_of = [&](const Vec3& p, int a) {
-    return std::clamp<long>(long(std::floor((p[a] - lo[a]) / width[a])), 0, dims[a] - 1);
+    return clamp_index(std::floor((p[a] - lo[a]) / width[a]), dims[a]);
   };
   const std::size_t ncell = std::size_t(dims[0] * dims[1] * dims[2]);
   std::vector<std::uint32_t> start(ncell + 1, 0), items(n);
@@ -295,8 +313,7 @@ Histogram histogram(const std::vector<double>& values, double lo, double hi, std
     } else if (v > hi) {
       ++h.overflow;
     } else {
-      const auto k = std::size_t(std::floor((v - lo) / (hi - lo) * double(bins)));
-      ++h.counts[std::min(k, bins - 1)];
+      ++h.counts[clamp_index(std::floor((v - lo) / (hi - lo) * double(bins)), bins)];
     }
   }
   return h;
@@ -385,19 +402,22 @@ std::vector<bool> centres_in(const State& s, const Aabb& box) {
 
 BedHeight bed_height(const State& s, const Box& box, double cell) {
   BedHeight h;
-  const auto columns = [cell](double l) {
-    return (cell > 0 && l > 0) ? std::max<std::size_t>(1, std::size_t(std::lround(l / cell))) : 1;
+  const auto columns = [cell](double l, const char* what) {
+    return (cell > 0 && l > 0) ? std::max<std::size_t>(1, to_count(std::round(l / cell), kMaxSlices,
+                                                                   what, kBoxTooLarge))
+                               : 1;
   };
-  h.nx = columns(box.lx);
-  h.ny = columns(box.ly);
+  h.nx = columns(box.lx, "bed height: columns along x (box lx / column width)");
+  h.ny = columns(box.ly, "bed height: columns along y (box ly / column width)");
+  to_count(double(h.nx) * double(h.ny), kMaxSlices, "bed height: columns (along x times y)",
+           kBoxTooLarge);
   h.column_top.assign(h.nx * h.ny, 0.0);
   const double wx = box.lx / double(h.nx), wy = box.ly / double(h.ny);
   for (std::size_t i = 0; i < s.size(); ++i) {
     const double top = s.x[i].z() + s.R[i];
     h.max = std::max(h.max, top);
     const auto col = [](double x, double w, std::size_t n) {
-      const double k = w > 0 ? std::floor(x / w) : 0.0;
-      return std::size_t(std::clamp(k, 0.0, double(n - 1)));
+      return clamp_index(w > 0 ? std::floor(x / w) : 0.0, n);
     };
     const std::size_t c = col(s.x[i].y(), wy, h.ny) * h.nx + col(s.x[i].x(), wx, h.nx);
     h.column_top[c] = std::max(h.column_top[c], top);
@@ -416,19 +436,19 @@ Aabb core_box(const Box& box, double bed_height, double band_wall, double band_f
 PorosityProfile porosity_profile(const State& s, const Box& box, double dz, double top) {
   PorosityProfile p;
   if (!(dz > 0) || !(top > 0)) return p;
-  const auto n = std::max<std::size_t>(1, std::size_t(std::ceil(top / dz - 1e-9)));
+  const auto n = std::max<std::size_t>(
+      1, to_count(std::ceil(top / dz - 1e-9), kMaxSlices,
+                  "porosity profile: slices (bed height / slice height)", kBoxTooLarge));
   const double w = top / double(n);
   p.z_edges.resize(n + 1);
   for (std::size_t k = 0; k <= n; ++k) p.z_edges[k] = top * double(k) / double(n);
   std::vector<double> solid(n, 0.0);
   for (std::size_t i = 0; i < s.size(); ++i) {
     const double z = s.x[i].z(), R = s.R[i];
-    const long k0 = std::max(0L, long(std::floor((z - R) / w)));
-    const long k1 = std::min(long(n) - 1, long(std::floor((z + R) / w)));
-    for (long k = k0; k <= k1; ++k) {
-      const Aabb slice{Vec3(0, 0, p.z_edges[std::size_t(k)]),
-                       Vec3(box.lx, box.ly, p.z_edges[std::size_t(k) + 1])};
-      solid[std::size_t(k)] += sphere_box_volume(s.x[i], R, slice);
+    const std::optional<SliceSpan> span = slices_spanned(z - R, z + R, w, n);
+    for (std::size_t k = span ? span->first : 1; span && k <= span->last; ++k) {
+      const Aabb slice{Vec3(0, 0, p.z_edges[k]), Vec3(box.lx, box.ly, p.z_edges[k + 1])};
+      solid[k] += sphere_box_volume(s.x[i], R, slice);
     }
   }
   p.porosity.resize(n);
@@ -710,10 +730,9 @@ LayerWeights layer_weights(const State& s, const Box& box, double g_z, double to
     const double z = s.x[i].z(), R = s.R[i];
     if (!(R > 0)) continue;
     const double density = s.m[i] / sphere_volume(R);
-    const long k0 = std::max(0L, long(std::floor((z - R) / out.h)));
-    const long k1 = std::min(long(layers) - 1, long(std::floor((z + R) / out.h)));
-    for (long k = k0; k <= k1; ++k)
-      out.w[std::size_t(k)] += density * sphere_slab_volume(z, R, edge(k), edge(k + 1));
+    const std::optional<SliceSpan> span = slices_spanned(z - R, z + R, out.h, layers);
+    for (std::size_t k = span ? span->first : 1; span && k <= span->last; ++k)
+      out.w[k] += density * sphere_slab_volume(z, R, edge(long(k)), edge(long(k) + 1));
   }
   const double scale = g_z / (box.lx * box.ly);
   for (double& w : out.w) w *= scale;
@@ -788,7 +807,9 @@ StressProfile stress_profile(const State& s, const ParticleStress& stress, const
                              const std::optional<double>& wall_friction) {
   StressProfile p;
   if (!(dz > 0) || !(top > 0) || stress.sigma.size() != s.size()) return p;
-  const auto n = std::max<std::size_t>(1, std::size_t(std::ceil(top / dz - 1e-9)));
+  const auto n = std::max<std::size_t>(
+      1, to_count(std::ceil(top / dz - 1e-9), kMaxSlices,
+                  "stress profile: slices (bed height / slice height)", kBoxTooLarge));
   const double width = top / double(n), A = box.lx * box.ly;
   p.z_edges.resize(n + 1);
   for (std::size_t k = 0; k <= n; ++k) p.z_edges[k] = top * double(k) / double(n);
@@ -797,14 +818,13 @@ StressProfile stress_profile(const State& s, const ParticleStress& stress, const
   const double inf = std::numeric_limits<double>::infinity();
   for (std::size_t i = 0; i < s.size(); ++i) {
     const double z = s.x[i].z(), R = s.R[i], V = sphere_volume(R);
-    ++p.particles[std::size_t(std::clamp(std::floor(z / width), 0.0, double(n - 1)))];
+    ++p.particles[clamp_index(std::floor(z / width), n)];
     if (!(V > 0)) continue;
     // Shared by volume, so a layer of spheres cut by a slice boundary counts on both sides
     // (by centre, a bed's layering made neighbouring slices alternate by a factor of 2).
-    const long k0 = std::clamp(long(std::floor((z - R) / width)), 0L, long(n) - 1);
-    const long k1 = std::clamp(long(std::floor((z + R) / width)), 0L, long(n) - 1);
-    for (long k = k0; k <= k1; ++k) {
-      const auto u = std::size_t(k);
+    const std::size_t k0 = clamp_index(std::floor((z - R) / width), n);
+    const std::size_t k1 = clamp_index(std::floor((z + R) / width), n);
+    for (std::size_t u = k0; u <= k1; ++u) {
       const double lo = u == 0 ? -inf : p.z_edges[u], hi = u + 1 == n ? inf : p.z_edges[u + 1];
       p.sigma_zz[u] += sphere_slab_volume(z, R, lo, hi) * stress.sigma[i](2, 2);
     }
@@ -865,7 +885,10 @@ Analysis analyze(const State& s, const std::vector<ContactRecord>* contacts, con
   a.porosity_bulk_max = porosity_in_box(s, bed_box(box, a.height.max));
   a.core = core_box(box, a.height.mean, o.band_wall * Rm, o.band_floor * Rm, o.band_surface * Rm);
   a.porosity_core = porosity_in_box(s, a.core);
-  a.profile = porosity_profile(s, box, o.profile_dz * D, a.height.max);
+  // The profiles end at the bed's top, or at the lid when a particle is above it (one flung out
+  // of the box in a failed run would stretch them to its height).
+  const double profile_top = std::min(a.height.max, box.lz);
+  a.profile = porosity_profile(s, box, o.profile_dz * D, profile_top);
 
   // coordination
   a.coordination = coordination_numbers(s, o.critical_factor);
@@ -885,7 +908,8 @@ Analysis analyze(const State& s, const std::vector<ContactRecord>* contacts, con
 
   // RDF
   if (D > 0) {
-    const auto bins = std::max<std::size_t>(1, std::size_t(std::lround(o.rdf_r_max / o.rdf_bin)));
+    const auto bins = std::max<std::size_t>(
+        1, to_count(std::round(o.rdf_r_max / o.rdf_bin), kMaxSlices, "rdf: bins (r_max / bin)"));
     a.rdf = radial_distribution(s, bed_box(box, a.height.mean), o.rdf_r_max * D, bins);
   }
 
@@ -914,7 +938,7 @@ Analysis analyze(const State& s, const std::vector<ContactRecord>* contacts, con
       a.stress_mean = sum / V_bed;
       a.pressure_mean = 0.0 - a.stress_mean->trace() / 3.0;
     }
-    a.stress_profile = stress_profile(s, a.stress, box, o.stress_profile_dz * D, a.height.max,
+    a.stress_profile = stress_profile(s, a.stress, box, o.stress_profile_dz * D, profile_top,
                                       a.height.mean, o.gravity, o.wall_friction);
     a.rattlers = find_rattlers(s, *contacts, o.rattlers);
     std::vector<bool> others(s.size());

@@ -6,6 +6,7 @@
 
 #include "sim/contact_model.hpp"
 #include "sim/material.hpp"
+#include "sim/memory.hpp"
 #include "sim/steps.hpp"
 
 namespace cohpack {
@@ -172,6 +173,12 @@ CheckReport check_scene(const Scene& s, double lz, double mean_R, double min_R, 
   CheckReport rep;
   rep.numbers = scene_numbers(s, lz, mean_R, min_R, max_R, count);
   rep.rows = check_rows(rep.numbers, s.contact.model);
+  const MemoryEstimate mem =
+      estimate_memory(s, double(count), lz, mean_R, max_R, !s.particles.initial_state.has_value());
+  const MemoryLimit limit = memory_limit();
+  rep.rows.push_back(
+      {"memory (estimate)", mem.bytes(), "B",
+       bytes_text(mem.bytes()) + "; limit " + bytes_text(limit.bytes) + " (" + limit.source + ")"});
   if (const TimeStepCheck c = time_step_check(s, min_R); c.verdict != TimeStepVerdict::Ok)
     rep.warnings.push_back(c.message);
   return rep;

@@ -7,6 +7,7 @@
 #include <type_traits>
 
 #include "sim/fileio.hpp"
+#include "sim/memory.hpp"
 
 namespace cohpack {
 
@@ -207,6 +208,7 @@ void write_checkpoint(const std::filesystem::path& file, const Checkpoint& ck) {
 }
 
 Checkpoint read_checkpoint(const std::filesystem::path& file) {
+  require_data_file(file, "the checkpoint");
   std::ifstream in(file, std::ios::binary);
   if (!in) throw InputError(file.string() + ": no checkpoint to read (missing or unreadable)");
   const std::string data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());

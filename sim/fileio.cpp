@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cerrno>
 #include <cstring>
 #include <sstream>
@@ -16,18 +17,41 @@ namespace {
   throw OutputError("cannot write " + path.string() + ": " + why);
 }
 
-// Removes the temporary unless the rename succeeded (also when the writer throws).
+// The temporaries being written, for remove_temporaries_in_progress: lock-free slots a signal
+// handler can read. A write beyond kSlots at once (never, with cohpack's few writer threads) is
+// only not removed by the handler.
+constexpr int kSlots = 32;
+std::atomic<const char*> g_in_progress[kSlots];
+static_assert(std::atomic<const char*>::is_always_lock_free);
+
+// Removes the temporary unless the rename succeeded (also when the writer throws); listed in
+// g_in_progress meanwhile, from before it is created.
 struct TempGuard {
-  std::filesystem::path tmp;
-  bool keep = false;
+  explicit TempGuard(std::filesystem::path path) : tmp(std::move(path)) {
+    for (int k = 0; k < kSlots && slot < 0; ++k) {
+      const char* empty = nullptr;
+      if (g_in_progress[k].compare_exchange_strong(empty, tmp.c_str())) slot = k;
+    }
+  }
+  TempGuard(const TempGuard&) = delete;
+  TempGuard& operator=(const TempGuard&) = delete;
   ~TempGuard() {
+    if (slot >= 0) g_in_progress[slot].store(nullptr);
     if (keep) return;
     std::error_code ec;
     std::filesystem::remove(tmp, ec);
   }
+  const std::filesystem::path tmp;
+  int slot = -1;
+  bool keep = false;
 };
 
 }  // namespace
+
+void remove_temporaries_in_progress() noexcept {
+  for (auto& s : g_in_progress)
+    if (const char* p = s.load()) ::unlink(p);
+}
 
 // Same folder (so the rename stays on one file system), hidden, and unique to the process.
 std::filesystem::path temp_beside(const std::filesystem::path& path) {
@@ -39,7 +63,7 @@ std::filesystem::path temp_beside(const std::filesystem::path& path) {
 }
 
 void write_file_atomic(const std::filesystem::path& path, const std::string& content) {
-  TempGuard guard{temp_beside(path)};
+  TempGuard guard(temp_beside(path));
   const int fd = ::open(guard.tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
   if (fd < 0) fail(path, std::strerror(errno));
   // POSIX write() rather than a stream, so that the reason of a failure (ENOSPC, EFBIG, EIO,

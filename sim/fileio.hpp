@@ -30,6 +30,10 @@ void write_file_atomic(const std::filesystem::path& path,
                        const std::function<void(std::ostream&)>& writer);
 void write_file_atomic(const std::filesystem::path& path, const std::string& content);
 
+// Removes the temporaries write_file_atomic is writing at the moment (in any thread), for a
+// signal handler about to _exit: async-signal-safe (unlink only).
+void remove_temporaries_in_progress() noexcept;
+
 // The temporary beside `path` that write_file_atomic uses: same folder, hidden, .NAME.tmpPID.
 std::filesystem::path temp_beside(const std::filesystem::path& path);
 

@@ -5,6 +5,8 @@
 #include <numbers>
 #include <sstream>
 
+#include "sim/convert.hpp"
+
 namespace cohpack {
 
 RadiusStats radius_stats(const std::vector<double>& radii) {
@@ -55,6 +57,23 @@ double box_height_for_porosity(const std::vector<double>& radii, double lx, doub
   return V / ((1.0 - porosity) * lx * ly);
 }
 
+InsertionGrid insertion_grid(const Box& box, double R_max) {
+  constexpr const char* why =
+      ": the box is too large for its particles (at most 2^28 cells of the largest particle "
+      "diameter)";
+  const double cell = 2.0 * R_max;
+  const auto along = [&](double L, const char* what) {
+    return std::max(1, to_count(std::floor(L / cell), kMaxInsertionCells, what, why));
+  };
+  InsertionGrid g;
+  g.nx = along(box.lx, "insertion grid: cells along x (box lx / largest diameter)");
+  g.ny = along(box.ly, "insertion grid: cells along y (box ly / largest diameter)");
+  g.nz = along(box.lz, "insertion grid: cells along z (box height / largest diameter)");
+  to_count(double(g.nx) * double(g.ny) * double(g.nz), kMaxInsertionCells,
+           "insertion grid: cells (along x times y times z)", why);
+  return g;
+}
+
 State insert_random(const std::vector<double>& radii, const Box& box, double density, Rng& rng,
                     long max_attempts) {
   State s;
@@ -68,11 +87,10 @@ State insert_random(const std::vector<double>& radii, const Box& box, double den
           << " m) is thinner than the largest particle diameter " << 2 * R_max << " m";
       throw InsertionError(msg.str());
     }
-  const double cell = 2.0 * R_max;
-  int n[3];
-  for (int a = 0; a < 3; ++a) n[a] = std::max(1, int(std::floor(L[a] / cell)));
+  const InsertionGrid g = insertion_grid(box, R_max);
+  const int n[3] = {g.nx, g.ny, g.nz};
   const auto cell_index = [&](const Vec3& p, int a) {
-    return std::clamp(int(std::floor(p[a] / (L[a] / n[a]))), 0, n[a] - 1);
+    return clamp_index(std::floor(p[a] / (L[a] / n[a])), n[a]);
   };
   std::vector<std::vector<std::uint32_t>> grid(std::size_t(n[0]) * n[1] * n[2]);
   for (std::size_t k = 0; k < radii.size(); ++k) {

@@ -1,5 +1,6 @@
 #pragma once
 // Insertion: particle radii from a size distribution, and random non-overlapping placement at rest.
+#include <cstddef>
 #include <stdexcept>
 #include <vector>
 
@@ -27,6 +28,16 @@ std::vector<double> draw_radii(const ParticlesConfig& cfg, Rng& rng);
 // Height of an lx x ly box whose void fraction is `porosity` when it holds these spheres [m].
 double box_height_for_porosity(const std::vector<double>& radii, double lx, double ly,
                                double porosity);
+
+// The cells insert_random sorts placed particles into (one particle diameter wide), at most
+// kMaxInsertionCells of them (each an empty list, 24 bytes); a larger grid is a RangeError
+// naming the axis.
+inline constexpr int kMaxInsertionCells = 1 << 28;
+struct InsertionGrid {
+  int nx = 1, ny = 1, nz = 1;
+  std::size_t total() const { return std::size_t(nx) * std::size_t(ny) * std::size_t(nz); }
+};
+InsertionGrid insertion_grid(const Box& box, double R_max);
 
 // Random sequential placement inside the box, touching neither each other nor the walls, at
 // rest. Throws InsertionError when a particle finds no place in max_attempts tries.

@@ -3,17 +3,41 @@
 #include <algorithm>
 #include <cmath>
 
+#include "sim/convert.hpp"
+
 namespace cohpack {
+
+double NeighbourList::cell_width(double R_max, double reach, double skin) {
+  return std::max(2.0 * R_max + reach + skin, 1e-12);
+}
+
+NeighbourList::GridCells NeighbourList::grid_cells(const Box& box, double cell) {
+  constexpr const char* why =
+      ": the box is too large for its particles (at most 2^28 cells of the largest particle "
+      "diameter plus the skin)";
+  const auto along = [&](double L, const char* what) {
+    return std::max(1, to_count(std::floor(L / cell), kMaxCells, what, why));
+  };
+  GridCells g;
+  g.nx = along(box.lx, "neighbour grid: cells along x (box.lx / cell)");
+  g.ny = along(box.ly, "neighbour grid: cells along y (box.ly / cell)");
+  g.nz = along(box.lz, "neighbour grid: cells along z (box.lz / cell)");
+  to_count(double(g.nx) * double(g.ny) * double(g.nz), kMaxCells,
+           "neighbour grid: cells (along x times y times z)", why);
+  return g;
+}
 
 void NeighbourList::build(const State& s, const Box& box) {
   const std::size_t N = s.size();
   const double R_max = s.max_radius();
-  const double cell = std::max(2.0 * R_max + reach_ + skin_, 1e-12);
-  const auto cells_along = [cell](double L) { return std::max(1, int(std::floor(L / cell))); };
-  const int nx = cells_along(box.lx), ny = cells_along(box.ly), nz = cells_along(box.lz);
+  const double cell = cell_width(R_max, reach_, skin_);
+  const GridCells g = grid_cells(box, cell);
+  const int nx = g.nx, ny = g.ny, nz = g.nz;
   const double hx = box.lx / nx, hy = box.ly / ny, hz = box.lz / nz;
+  // A particle outside the box (flung there in one step, before the run's guard sees it) is
+  // binned in the nearest cell.
   const auto index_along = [](double x, double h, int n) {
-    return std::clamp(int(std::floor(x / h)), 0, n - 1);
+    return clamp_index(std::floor(x / h), n);
   };
 
   // Counting sort of particles into cells: contiguous, ascending index within each cell.

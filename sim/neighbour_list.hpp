@@ -1,6 +1,7 @@
 #pragma once
 // Linked cells + Verlet half list (j > i) with a skin, stored as contiguous CSR arrays. The
 // tangential history of each pair sits beside its entry and is carried over at every rebuild.
+#include <cstddef>
 #include <cstdint>
 #include <utility>
 #include <vector>
@@ -38,6 +39,17 @@ class NeighbourList {
   bool needs_rebuild(const State& s) const;
   // The same test given the largest squared travel since the last build [m^2].
   bool travel_needs_rebuild(double max_travel2) const { return max_travel2 > 0.25 * skin_ * skin_; }
+
+  // The grid the build sorts particles into: cells at least `cell_width` wide (the largest
+  // diameter, the listed gap and the skin), at most kMaxCells of them (1 GB of cell starts);
+  // a larger grid is a RangeError naming the axis.
+  static constexpr int kMaxCells = 1 << 28;
+  struct GridCells {
+    int nx = 1, ny = 1, nz = 1;
+    std::size_t total() const { return std::size_t(nx) * std::size_t(ny) * std::size_t(nz); }
+  };
+  static double cell_width(double R_max, double reach, double skin);
+  static GridCells grid_cells(const Box& box, double cell);
 
   std::size_t pair_count() const { return j.size(); }
   std::int64_t builds() const { return builds_; }

@@ -12,6 +12,7 @@
 #include "sim/analysis.hpp"
 #include "sim/check.hpp"
 #include "sim/fileio.hpp"
+#include "sim/memory.hpp"
 #include "sim/state_io.hpp"
 #include "sim/text.hpp"
 
@@ -70,6 +71,14 @@ InitialBed make_initial_bed(const Scene& scene) {
   const std::string file = scene.file.string();
   if (scene.particles.initial_state) {
     bed.state = read_state_csv(*scene.particles.initial_state, scene.material.density);
+    const RadiusStats r = radius_stats(bed.state.R);
+    check_memory(
+        estimate_memory(scene, double(bed.state.size()),
+                        scene.box.lz ? *scene.box.lz
+                                     : box_height_for_porosity(bed.state.R, bed.box.lx, bed.box.ly,
+                                                               *scene.box.initial_porosity),
+                        r.mean, r.max, false),
+        file);
     if (scene.particles.count > 0 && std::size_t(scene.particles.count) != bed.state.size())
       throw SceneError(file, 0, "particles.count", std::to_string(scene.particles.count),
                        "the number of rows in " + scene.particles.initial_state->string() + " (" +
@@ -91,6 +100,8 @@ InitialBed make_initial_bed(const Scene& scene) {
     }
     return bed;
   }
+  // Before the first allocation: 2e9 particles, or a box of 1e10 m, are refused at once.
+  check_memory(estimate_memory(scene), file);
   Rng rng(scene.run.seed);
   const std::vector<double> radii = draw_radii(scene.particles, rng);
   bed.radii = radius_stats(radii);

@@ -17,6 +17,8 @@
 #include <nlohmann/json.hpp>
 
 #include "sim/fileio.hpp"
+#include "sim/input_file.hpp"
+#include "sim/memory.hpp"
 #include "sim/run.hpp"
 
 namespace cohpack {
@@ -46,6 +48,7 @@ std::string scene_copy(const std::string& run_id, const std::string& resolved_to
 }
 
 std::optional<std::string> scene_copy_run_id(const std::filesystem::path& scene_toml) {
+  if (!unreadable_input(scene_toml, kMaxSceneBytes).empty()) return std::nullopt;
   std::ifstream in(scene_toml);
   std::string line;
   if (!std::getline(in, line) || line.rfind(kIdPrefix, 0) != 0) return std::nullopt;
@@ -65,6 +68,8 @@ FolderState read_folder_state(const std::filesystem::path& out) {
   std::error_code ec;
   f.has_scene = std::filesystem::exists(out / "scene.toml", ec);
   if (f.has_scene) f.scene_run_id = scene_copy_run_id(out / "scene.toml");
+  // Not a regular file (a FIFO would block the read): no summary.
+  if (!unreadable_data_file(out / "summary.json").empty()) return f;
   std::ifstream in(out / "summary.json");
   if (!in) return f;
   try {

@@ -5,6 +5,7 @@
 
 #include "sim/fileio.hpp"
 #include "sim/frame_arrays.hpp"
+#include "sim/input_file.hpp"
 #include "sim/steps.hpp"
 #include "sim/text.hpp"
 
@@ -75,7 +76,13 @@ std::string scene_error_message(const std::string& file, int line, const std::st
   m += ": ";
   if (!key.empty()) {
     m += key;
-    if (!value.empty()) m += " = " + value;
+    // A value of 100k characters is shown by its start and its length.
+    constexpr std::size_t kShown = 80;
+    if (value.size() > kShown)
+      m +=
+          " = " + value.substr(0, kShown) + "... (" + std::to_string(value.size()) + " characters)";
+    else if (!value.empty())
+      m += " = " + value;
     m += ": ";
   }
   m += expected;
@@ -354,8 +361,14 @@ class Section {
   const toml::table* table_ = nullptr;
 };
 
+// The longest run.name, and the longest output.dir and folder name in it: the run's files go
+// inside that folder (frames/particles_000000.vtp, their .NAME.tmpPID temporaries), so the
+// path, and each name in it, must leave room below the system's PATH_MAX (4096) and NAME_MAX
+// (255) for them.
+constexpr std::size_t kMaxRunName = 200, kMaxDirPath = 3900;
+
 bool valid_run_name(const std::string& s) {
-  if (s.empty() || s == "." || s == "..") return false;
+  if (s.empty() || s == "." || s == ".." || s.size() > kMaxRunName) return false;
   return std::all_of(s.begin(), s.end(), [](char c) {
     return (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '.' ||
            c == '_' || c == '-';
@@ -579,8 +592,13 @@ KeyDef initial_state_key() {
             std::filesystem::path abs = std::filesystem::absolute(fp, ec);
             if (ec) abs = fp;
             abs = abs.lexically_normal();
-            if (!std::filesystem::is_regular_file(abs, ec))
-              s.fail(key, "a path to an existing file (not found: " + abs.string() + ")");
+            // Only a regular file: a FIFO would block the read, a device never end (the size
+            // limit of a data file is checked when it is read).
+            if (const std::string why = unreadable_input(abs, UINTMAX_MAX); !why.empty())
+              s.fail(key, "a path to an existing file (" +
+                              (why == "no such file" ? "not found: " + abs.string()
+                                                     : abs.string() + ": " + why) +
+                              ")");
             sc.particles.initial_state = abs;
           },
           writer([](auto& sc) -> auto& { return sc.particles.initial_state; })};
@@ -661,8 +679,11 @@ void check_output(const Section& s, Scene& sc) {
                         std::to_string(frames) + " frames)");
 }
 
-bool not_empty(const std::string& v) {
-  return !v.empty();
+bool valid_dir_path(const std::string& v) {
+  if (v.empty() || v.size() > kMaxDirPath || v.find('\0') != std::string::npos) return false;
+  for (const std::filesystem::path& name : std::filesystem::path(v))
+    if (name.native().size() > kMaxRunName) return false;
+  return true;
 }
 
 // The schema: every key of a scene file, each defined once, in the order the resolved scene
@@ -675,8 +696,8 @@ const std::vector<SectionDef>& schema() {
       {"run",
        {string_key(
             "name", [](auto& sc) -> auto& { return sc.run.name; },
-            "a non-empty string of letters, digits, '.', '_', '-' (it names the output "
-            "folder)",
+            "a non-empty string of at most 200 letters, digits, '.', '_', '-' (it names the "
+            "output folder)",
             valid_run_name, N::Required),
         number_key(
             "dt", [](auto& sc) -> auto& { return sc.run.dt; }, kPositive, N::Required),
@@ -797,7 +818,7 @@ const std::vector<SectionDef>& schema() {
       {"output",
        {string_key(
             "dir", [](auto& sc) -> auto& { return sc.output.dir; },
-            "a non-empty string (a folder path)", not_empty),
+            "a folder path of at most 3900 bytes, each name in it at most 200", valid_dir_path),
         number_key(
             "every", [](auto& sc) -> auto& { return sc.output.every; }, kNonNegative),
         bool_key(
@@ -912,11 +933,8 @@ Scene parse_scene(const std::string& text, const std::filesystem::path& file,
 }
 
 Scene load_scene(const std::filesystem::path& file, const std::vector<std::string>& overrides) {
-  std::error_code ec;
-  if (!std::filesystem::exists(file, ec))
-    throw SceneError(file.string(), 0, "", "", "cannot read scene file: no such file");
-  if (std::filesystem::is_directory(file, ec))
-    throw SceneError(file.string(), 0, "", "", "cannot read scene file: it is a directory");
+  if (const std::string why = unreadable_input(file, kMaxSceneBytes); !why.empty())
+    throw SceneError(file.string(), 0, "", "", "cannot read scene file: " + why);
   std::ifstream in(file, std::ios::binary);
   if (!in)
     throw SceneError(file.string(), 0, "", "",

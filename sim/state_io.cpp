@@ -13,11 +13,13 @@
 #include <vector>
 
 #include "sim/fileio.hpp"
+#include "sim/memory.hpp"
 #include "sim/text.hpp"
 
 namespace cohpack {
 
 State read_state_csv(const std::filesystem::path& path, double density) {
+  require_data_file(path, "the state file");
   std::ifstream in(path);
   if (!in) throw InputError(path.string() + ": cannot read the state file");
   const std::string file = path.string();

@@ -7,6 +7,8 @@
 #include <stdexcept>
 #include <thread>
 
+#include "sim/convert.hpp"
+
 #ifdef _OPENMP
 #include <omp.h>
 #endif
@@ -132,8 +134,9 @@ void System::cache_pair_constants() {
   constexpr std::size_t kMaxEntries = std::size_t(1) << 31;
   constexpr std::size_t kMaxParticles = (std::size_t(1) << 32) / 6;
   if (nlist_.pair_count() >= kMaxEntries || state_.size() >= kMaxParticles)
-    throw std::length_error(
-        "the neighbour list has 2^31 or more pairs, or 2^32/6 or more particles");
+    throw RangeError("the neighbour list has " + std::to_string(nlist_.pair_count()) +
+                     " pairs and " + std::to_string(state_.size()) +
+                     " particles: at most 2^31 - 1 pairs and 2^32/6 - 1 particles");
   pair_const_.resize(nlist_.pair_count());
   for (std::size_t i = 0; i < state_.size(); ++i)
     for (std::uint32_t k = nlist_.start[i]; k < nlist_.start[i + 1]; ++k)

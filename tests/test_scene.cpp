@@ -328,8 +328,8 @@ TEST_CASE("scene: wrong types", "[scene]") {
   CHECK_THROWS_WITH(parse(with("count = 100", "count = 100.0")),
                     "s.toml:12: particles.count = 100.0: an integer >= 1");
   CHECK_THROWS_WITH(parse(with("name = \"t\"", "name = 5")),
-                    "s.toml:2: run.name = 5: a non-empty string of letters, digits, '.', '_', '-' "
-                    "(it names the output folder)");
+                    "s.toml:2: run.name = 5: a non-empty string of at most 200 letters, digits, "
+                    "'.', '_', '-' (it names the output folder)");
   CHECK_THROWS_WITH(parse(kMinimal + "van_der_waals = 1\n"),
                     "s.toml:24: contact.van_der_waals = 1: true or false");
   CHECK_THROWS_WITH(parse(kMinimal + "[gravity]\ng = [0, 0]\n"),
@@ -402,8 +402,8 @@ TEST_CASE("scene: out-of-range values", "[scene]") {
   CHECK_THROWS_WITH(parse(kMinimal + "[output]\nimage_width = 8193\n"),
                     "s.toml:25: output.image_width = 8193: an integer in [16, 8192]");
   CHECK_THROWS_WITH(parse(with("name = \"t\"", "name = \"my run\"")),
-                    "s.toml:2: run.name = \"my run\": a non-empty string of letters, digits, '.', "
-                    "'_', '-' (it names the output folder)");
+                    "s.toml:2: run.name = \"my run\": a non-empty string of at most 200 letters, "
+                    "digits, '.', '_', '-' (it names the output folder)");
   CHECK_THROWS(parse(with("name = \"t\"", "name = \"\"")));
   CHECK_THROWS(parse(with("name = \"t\"", "name = \"..\"")));
   CHECK_THROWS_WITH(

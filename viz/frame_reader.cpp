@@ -1,4 +1,5 @@
 // Reading a saved frame back into a State and its contact list, for `cohpack analyze FRAME.vtp`.
+#include <limits>
 #include <unordered_map>
 
 #include <vtkCellData.h>
@@ -7,6 +8,7 @@
 #include <vtkPointData.h>
 #include <vtkPolyData.h>
 
+#include "sim/convert.hpp"
 #include "sim/fileio.hpp"
 #include "viz/viz.hpp"
 #include "viz/vtk_output.hpp"
@@ -39,10 +41,12 @@ Frame read_frame(const std::filesystem::path& particles_vtp, double density) {
   fr.box = {box->GetTuple1(0), box->GetTuple1(1), box->GetTuple1(2)};
   if (vtkDataArray* t = pd->GetFieldData()->GetArray("TimeValue")) fr.time = t->GetTuple1(0);
   std::unordered_map<std::int64_t, std::uint32_t> index_of;
+  const std::string id_what = particles_vtp.string() + ": particle id";
   for (vtkIdType k = 0; k < pd->GetNumberOfPoints(); ++k) {
     double x[3];
     pd->GetPoint(k, x);
-    const auto pid = static_cast<std::int64_t>(id->GetTuple1(k));
+    const std::int64_t pid =
+        to_count(id->GetTuple1(k), std::numeric_limits<std::int64_t>::max(), id_what);
     index_of[pid] = std::uint32_t(k);
     fr.state.add(pid, Vec3(x[0], x[1], x[2]), R->GetTuple1(k), density);
     fr.state.v.back() = Vec3(v->GetTuple3(k));
@@ -64,22 +68,26 @@ Frame read_frame(const std::filesystem::path& particles_vtp, double density) {
   vtkDataArray* fc = require(c, "cohesive_force", 1, contacts_vtp);
   vtkDataArray* ii = require(c, "id_i", 1, contacts_vtp);
   vtkDataArray* jj = require(c, "id_j", 1, contacts_vtp);
+  const std::string contact_id_what = contacts_vtp.string() + ": a contact's particle id";
+  const std::string wall_what =
+      contacts_vtp.string() + ": a wall contact's id_j (-1 - wall index 0..5)";
   const auto lookup = [&](double pid) {
-    const auto it = index_of.find(static_cast<std::int64_t>(pid));
+    const std::int64_t id =
+        to_count(pid, std::numeric_limits<std::int64_t>::max(), contact_id_what);
+    const auto it = index_of.find(id);
     if (it == index_of.end())
       throw InputError(contacts_vtp.string() + ": a contact names particle id " +
-                       std::to_string(static_cast<std::int64_t>(pid)) + ", which is not in " +
-                       particles_vtp.string());
+                       std::to_string(id) + ", which is not in " + particles_vtp.string());
     return it->second;
   };
   for (vtkIdType k = 0; k < cd->GetNumberOfCells(); ++k) {
     ContactRecord r;
     r.i = lookup(ii->GetTuple1(k));
-    const auto j = static_cast<std::int64_t>(jj->GetTuple1(k));  // < 0: -1 - wall index
+    const double j = jj->GetTuple1(k);  // < 0: -1 - wall index
     double b[3];
     cd->GetPoint(2 * k + 1, b);
     r.point = Vec3(b[0], b[1], b[2]);
-    r.j = j < 0 ? std::int32_t(j) : std::int32_t(lookup(double(j)));
+    r.j = j < 0 ? -1 - to_count(-1 - j, 5, wall_what) : std::int32_t(lookup(j));
     const Vec3 from = j < 0 ? r.point : fr.state.x[std::size_t(r.j)];
     r.n = (fr.state.x[r.i] - from).normalized();
     r.F_n = fn->GetTuple1(k);

@@ -30,6 +30,7 @@
 #include <vtkXMLDataParser.h>
 
 #include "sim/fileio.hpp"
+#include "sim/memory.hpp"
 #include "viz/offscreen.hpp"
 #include "viz/render.hpp"
 #include "viz/vtk_output.hpp"
@@ -60,8 +61,8 @@ struct VtkErrors {
 }  // namespace
 
 std::vector<SeriesFrame> read_pvd(const fs::path& pvd) {
-  std::error_code ec;
-  if (!fs::is_regular_file(pvd, ec)) throw InputError(pvd.string() + ": no such file");
+  if (const std::string why = unreadable_data_file(pvd); !why.empty())
+    throw InputError(pvd.string() + ": " + why);
   vtkNew<vtkXMLDataParser> parser;
   VtkErrors errors;
   errors.watch(parser);

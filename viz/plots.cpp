@@ -153,7 +153,8 @@ vtkSmartPointer<vtkImageData> plot_image(const PlotSpec& spec) {
     if (!(x_max > x_min)) x_max = x_min + 1;
     ax->SetBehavior(vtkAxis::FIXED);
     ax->SetRange(x_min, x_max);
-    if (spec.integer_x_ticks) {
+    // Whole-number ticks on a range a long counts exactly (a wider one keeps VTK's ticks).
+    if (spec.integer_x_ticks && x_min > -1e15 && x_max < 1e15) {
       vtkNew<vtkDoubleArray> ticks;
       vtkNew<vtkStringArray> labels;
       const long step = std::max(1L, long(std::ceil((x_max - x_min) / 20)));

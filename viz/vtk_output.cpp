@@ -23,7 +23,9 @@
 #include <vtkXMLPolyDataReader.h>
 #include <vtkXMLPolyDataWriter.h>
 
+#include "sim/convert.hpp"
 #include "sim/fileio.hpp"
+#include "sim/memory.hpp"
 #include "sim/text.hpp"
 
 namespace cohpack::viz {
@@ -49,7 +51,7 @@ std::vector<int> size_classes(const std::vector<double>& radii) {
   }
   constexpr int kBins = 5;
   for (std::size_t i = 0; i < radii.size(); ++i)
-    cls[i] = std::clamp(int((radii[i] - lo) / (hi - lo) * kBins), 0, kBins - 1);
+    cls[i] = clamp_index((radii[i] - lo) / (hi - lo) * kBins, kBins);
   return cls;
 }
 
@@ -240,9 +242,8 @@ void write_vtp(vtkPolyData* data, const std::filesystem::path& file, VtkEncoding
 }
 
 vtkSmartPointer<vtkPolyData> read_vtp(const std::filesystem::path& file) {
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(file, ec))
-    throw InputError("cannot read " + file.string() + ": no such file");
+  if (const std::string why = unreadable_data_file(file); !why.empty())
+    throw InputError("cannot read " + file.string() + ": " + why);
   vtkNew<vtkXMLPolyDataReader> r;
   if (!r->CanReadFile(file.c_str()))
     throw InputError("cannot read " + file.string() + ": not a VTK XML PolyData (.vtp) file");

@@ -9,6 +9,7 @@
 
 #include <voro++/voro++.hh>
 
+#include "sim/convert.hpp"
 #include "sim/fileio.hpp"
 
 namespace cohpack::voronoi {
@@ -55,7 +56,7 @@ Cells tessellate(const State& s, const Container& container, Weighting weighting
   const double per_length =
       std::cbrt(double(s.size()) / (kParticlesPerBlock * extent.x() * extent.y() * extent.z()));
   const auto blocks = [&](double length) {
-    return std::clamp(int(length * per_length + 1), 1, 1 << 10);
+    return std::max(1, clamp_index(length * per_length + 1, (1 << 10) + 1));
   };
   voro::container_poly con(lo.x(), hi.x(), lo.y(), hi.y(), lo.z(), hi.z(), blocks(extent.x()),
                            blocks(extent.y()), blocks(extent.z()), container.periodic[0],
