@@ -368,6 +368,10 @@ int cmd_run(const RunRequest& req) {
   }
   const std::filesystem::path& out = p.out;
   const std::unique_ptr<RunObserver> outputs = viz::make_output_observer(scene, out);
+  // From the first write to the folder on, a stop signal stops the run cleanly (at its first
+  // step at the latest: a checkpoint and the outputs) rather than ending it between two files;
+  // before the first line printed, which may find stdout closed.
+  const StopSignals signals;
   ensure_directory(out);
   if (!resuming) {
     lock.emplace(out);
@@ -393,7 +397,6 @@ int cmd_run(const RunRequest& req) {
   observers.add(&timeseries);
   observers.add(outputs.get());
   observers.add(&fresh);      // last: after the first frame and sample were written
-  const StopSignals signals;  // before the first line printed, which may find stdout closed
   {
     char buf[256];
     std::snprintf(buf, sizeof buf,

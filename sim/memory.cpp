@@ -21,14 +21,14 @@
 namespace cohpack {
 
 double MemoryEstimate::bytes() const {
-  return particles * kBytesPerParticle + grid_cells * kBytesPerGridCell +
+  return kBytesBase + particles * kBytesPerParticle + grid_cells * kBytesPerGridCell +
          insertion_cells * kBytesPerInsertionCell;
 }
 
 std::string MemoryEstimate::describe() const {
-  std::string s = bytes_text(bytes()) + " (" + general(particles) + " particles x " +
-                  bytes_text(kBytesPerParticle) + ", a neighbour grid of " + general(grid_cells) +
-                  " cells x " + bytes_text(kBytesPerGridCell);
+  std::string s = bytes_text(bytes()) + " (" + bytes_text(kBytesBase) + " + " + general(particles) +
+                  " particles x " + bytes_text(kBytesPerParticle) + ", a neighbour grid of " +
+                  general(grid_cells) + " cells x " + bytes_text(kBytesPerGridCell);
   if (insertion_cells > 0)
     s += ", an insertion grid of " + general(insertion_cells) + " cells x " +
          bytes_text(kBytesPerInsertionCell);

@@ -11,17 +11,19 @@
 namespace cohpack {
 
 // What a run of N particles holds at its peak, in bytes (doubles: the inputs may be far beyond
-// any integer). Per particle: the state, the solver's lists, a checkpoint's snapshot, the
-// frames, renders and the analysis; measured (peak RSS of the demo at 1000 and 10000 particles)
-// 1.4 kB, so 8 kB leaves room for denser beds. The neighbour grid's and the insertion grid's
-// cells follow from the box.
+// any integer). The program itself with VTK and the renders' buffers: measured 310 MB at most
+// (peak RSS of runs of 300 to 30000 particles). Per particle: the state, the solver's lists, a
+// checkpoint's snapshot, the frames and the analysis; measured 1 to 1.4 kB (the demo's bed at
+// 1000 and 10000 particles, tests/test_robustness_faults.cpp), so 8 kB leaves room for denser
+// beds. The neighbour grid's and the insertion grid's cells follow from the box.
 struct MemoryEstimate {
+  static constexpr double kBytesBase = 400e6;
   static constexpr double kBytesPerParticle = 8192;
   static constexpr double kBytesPerGridCell = 4;        // NeighbourList: a uint32 cell start
   static constexpr double kBytesPerInsertionCell = 24;  // insert_random: an empty std::vector
   double particles = 0, grid_cells = 0, insertion_cells = 0;
   double bytes() const;
-  // "12.3 GB (2e+09 particles x 8.19 kB, a neighbour grid of 1e+12 cells x 4 B, ...)".
+  // "12.3 GB (400 MB + 2e+09 particles x 8.19 kB, a neighbour grid of 1e+12 cells x 4 B, ...)".
   std::string describe() const;
 };
 

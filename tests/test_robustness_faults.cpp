@@ -604,3 +604,46 @@ movie = false
   }
   CHECK(resumed + refused == 4);
 }
+
+TEST_CASE("memory estimate: it bounds what a run uses", "[robustness][cli]") {
+#if defined(__SANITIZE_ADDRESS__)
+  WARN("not run under AddressSanitizer (its shadow memory is not the run's)");
+  return;
+#endif
+  const fs::path d = temp_dir("rb_rss");
+  struct Peak {
+    double rss, estimate;
+  };
+  // The peak RSS of a short run of n particles (boxes of one height: the same bed, wider) and
+  // the estimate for its scene.
+  const auto peak = [&](int n) {
+    std::string t = tiny_scene("rss" + std::to_string(n), R"(
+[output]
+every = 1e-4
+snapshots = false
+movie = false
+)");
+    const double side = 1e-3 * std::sqrt(n / 30.0);
+    t.replace(t.find("lx = 1e-3\nly = 1e-3"), 19,
+              "lx = " + std::to_string(side) + "\nly = " + std::to_string(side));
+    t.replace(t.find("count = 30"), 10, "count = " + std::to_string(n));
+    t.replace(t.find("t_end = 2e-3"), 12, "t_end = 3e-4");
+    const fs::path scene = write(d, "rss" + std::to_string(n) + ".toml", t);
+    const pid_t pid = cohpack::test::start_cohpack(
+        {"run", scene.string(), "--out", (d / ("o" + std::to_string(n))).string()});
+    int status = 0;
+    rusage ru{};
+    REQUIRE(wait4(pid, &status, 0, &ru) == pid);
+    REQUIRE(WIFEXITED(status));
+    REQUIRE(WEXITSTATUS(status) == 0);
+    return Peak{double(ru.ru_maxrss) * 1024.0,
+                cohpack::estimate_memory(cohpack::load_scene(scene)).bytes()};
+  };
+  const Peak small = peak(2000), large = peak(20000);
+  const double per_particle = (large.rss - small.rss) / 18000.0;
+  INFO("peak RSS " << small.rss << " B (2000 particles), " << large.rss
+                   << " B (20000): " << per_particle << " B per particle");
+  CHECK(per_particle < cohpack::MemoryEstimate::kBytesPerParticle / 4);
+  CHECK(small.rss < small.estimate);
+  CHECK(large.rss < large.estimate);
+}
