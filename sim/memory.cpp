@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -21,14 +22,16 @@
 namespace cohpack {
 
 double MemoryEstimate::bytes() const {
-  return kBytesBase + particles * kBytesPerParticle + grid_cells * kBytesPerGridCell +
-         insertion_cells * kBytesPerInsertionCell;
+  return kBytesBase + particles * kBytesPerParticle + list_pairs * kBytesPerPair +
+         grid_cells * kBytesPerGridCell + insertion_cells * kBytesPerInsertionCell;
 }
 
 std::string MemoryEstimate::describe() const {
   std::string s = bytes_text(bytes()) + " (" + bytes_text(kBytesBase) + " + " + general(particles) +
                   " particles x " + bytes_text(kBytesPerParticle) + ", a neighbour grid of " +
                   general(grid_cells) + " cells x " + bytes_text(kBytesPerGridCell);
+  if (list_pairs > 0)
+    s += ", a neighbour list of " + general(list_pairs) + " pairs x " + bytes_text(kBytesPerPair);
   if (insertion_cells > 0)
     s += ", an insertion grid of " + general(insertion_cells) + " cells x " +
          bytes_text(kBytesPerInsertionCell);
@@ -51,8 +54,12 @@ MemoryEstimate estimate_memory(const Scene& scene, double particles, double lz, 
   e.particles = particles;
   const double skin = scene.run.skin.value_or(default_skin(r_mean));
   const double reach = scene.contact.van_der_waals ? scene.contact.vdw_cutoff : 0.0;
-  e.grid_cells =
-      cells(scene.box.lx, scene.box.ly, lz, NeighbourList::cell_width(r_max, reach, skin));
+  const double reach_list = NeighbourList::cell_width(r_max, reach, skin);
+  e.grid_cells = cells(scene.box.lx, scene.box.ly, lz, reach_list);
+  // Each particle lists the others within the reach: the number density times that ball.
+  const double neighbours = particles / (scene.box.lx * scene.box.ly * lz) * 4.0 / 3.0 *
+                            std::numbers::pi * reach_list * reach_list * reach_list;
+  e.list_pairs = 0.5 * particles * std::clamp(neighbours, 0.0, std::max(0.0, particles - 1));
   if (inserted) e.insertion_cells = cells(scene.box.lx, scene.box.ly, lz, 2.0 * r_max);
   return e;
 }
@@ -126,8 +133,7 @@ void check_memory(const MemoryEstimate& estimate, const std::string& file) {
   if (limit.bytes == 0 || estimate.bytes() <= limit.bytes) return;
   throw InputError(file + ": the run would need about " + estimate.describe() + ", more than " +
                    limit.source + " (" + bytes_text(limit.bytes) +
-                   "): use fewer particles or a smaller box (COHPACK_MEMORY_LIMIT=BYTES sets the "
-                   "limit)");
+                   "): reduce the largest of these (COHPACK_MEMORY_LIMIT=BYTES sets the limit)");
 }
 
 std::string unreadable_data_file(const std::filesystem::path& file) {

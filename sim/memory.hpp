@@ -15,13 +15,17 @@ namespace cohpack {
 // (peak RSS of runs of 300 to 30000 particles). Per particle: the state, the solver's lists, a
 // checkpoint's snapshot, the frames and the analysis; measured 1 to 1.4 kB (the demo's bed at
 // 1000 and 10000 particles, tests/test_robustness_faults.cpp), so 8 kB leaves room for denser
-// beds. The neighbour grid's and the insertion grid's cells follow from the box.
+// beds. The neighbour grid's and the insertion grid's cells follow from the box; the pairs of
+// the neighbour list from the particles' number density and the list's reach (all pairs when
+// the reach spans the box: a vdW cut-off of 1 m). Per pair: the partner, the tangential
+// history and the pair constants (84 B), a checkpoint's copy and a rebuild's (36 B each).
 struct MemoryEstimate {
   static constexpr double kBytesBase = 400e6;
   static constexpr double kBytesPerParticle = 8192;
   static constexpr double kBytesPerGridCell = 4;        // NeighbourList: a uint32 cell start
   static constexpr double kBytesPerInsertionCell = 24;  // insert_random: an empty std::vector
-  double particles = 0, grid_cells = 0, insertion_cells = 0;
+  static constexpr double kBytesPerPair = 192;
+  double particles = 0, grid_cells = 0, insertion_cells = 0, list_pairs = 0;
   double bytes() const;
   // "12.3 GB (400 MB + 2e+09 particles x 8.19 kB, a neighbour grid of 1e+12 cells x 4 B, ...)".
   std::string describe() const;

@@ -24,9 +24,13 @@
 
 #include <catch2/catch.hpp>
 
+#include <toml++/toml.h>
+
 #include "sim/analysis.hpp"
+#include "sim/check.hpp"
 #include "sim/convert.hpp"
 #include "sim/memory.hpp"
+#include "sim/run.hpp"
 #include "sim/scene.hpp"
 #include "tests/cli_helpers.hpp"
 
@@ -231,6 +235,10 @@ TEST_CASE("cli: a scene needing more memory than the machine is refused at once 
                            {"count = 30", "count = 160000000"}}),
       scene_with("lz", {{"initial_porosity = 0.8", "lz = 1e10"}}),
       scene_with("porosity", {{"initial_porosity = 0.8", "initial_porosity = 0.9999999999999999"}}),
+      // A vdW cut-off of 1 m lists every pair: 5e9 of them.
+      scene_with("reach", {{"lx = 1e-3\nly = 1e-3", "lx = 0.025\nly = 0.025"},
+                           {"count = 30", "count = 100000"},
+                           {"rolling = \"cdt\"", "rolling = \"cdt\"\nvdw_cutoff = 1.0"}}),
   };
   for (const fs::path& scene : scenes) {
     for (const std::string& cmd :
@@ -646,4 +654,58 @@ movie = false
   CHECK(per_particle < cohpack::MemoryEstimate::kBytesPerParticle / 4);
   CHECK(small.rss < small.estimate);
   CHECK(large.rss < large.estimate);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Every numeric scene key at the extremes of its type, through the whole of `cohpack check`
+// (load, bed, derived quantities, time-step verdict): a SceneError or InputError, or a result;
+// nothing else (no other exception, no crash, no hang, no huge allocation).
+
+TEST_CASE("scene values at the extremes: check refuses each by name or accepts it",
+          "[robustness]") {
+  const fs::path d = temp_dir("rb_extremes");
+  const fs::path file = write(d, "tiny.toml", tiny_scene());
+  const cohpack::Scene base = cohpack::load_scene(file);
+  // The keys: every number (or array of numbers) of the resolved scene, defaults included.
+  std::vector<std::pair<std::string, bool>> keys;  // section.key, is an array
+  const toml::table resolved = toml::parse(base.resolved_toml);
+  for (const auto& [section, table] : resolved)
+    if (const toml::table* t = table.as_table())
+      for (const auto& [key, value] : *t)
+        if (value.is_number() || value.is_array())
+          keys.emplace_back(std::string(section.str()) + "." + std::string(key.str()),
+                            value.is_array());
+  REQUIRE(keys.size() > 25);
+  const std::vector<std::string> extremes = {"0",
+                                             "-1",
+                                             "5e-324",
+                                             "1e-300",
+                                             "1e300",
+                                             "inf",
+                                             "-inf",
+                                             "nan",
+                                             "9223372036854775807",
+                                             "-9223372036854775808",
+                                             "2147483648"};
+  std::size_t refused = 0, accepted = 0;
+  for (const auto& [key, is_array] : keys)
+    for (const std::string& x : extremes) {
+      const std::string value = is_array ? "[" + x + ", 0.0, " + x + "]" : x;
+      INFO(key << " = " << value);
+      try {
+        const cohpack::Scene scene = cohpack::load_scene(file, {key + "=" + value});
+        const cohpack::InitialBed bed = cohpack::make_initial_bed(scene);
+        cohpack::check_scene(scene, bed.box.lz, bed.radii.mean, bed.radii.min, bed.radii.max,
+                             bed.state.size());
+        cohpack::time_step_check(scene, bed.radii.min);
+        ++accepted;
+      } catch (const cohpack::SceneError&) {
+        ++refused;
+      } catch (const cohpack::InputError&) {
+        ++refused;
+      }
+    }
+  INFO(keys.size() << " keys: " << refused << " values refused, " << accepted << " accepted");
+  CHECK(refused > accepted);
+  CHECK(accepted > 0);
 }
