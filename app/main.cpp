@@ -313,6 +313,11 @@ PreparedRun prepare_resume(const RunRequest& req) {
                      ": written when the run failed (see its log.txt and summary.json); it is "
                      "for inspection, not for resuming: fix the scene and start the run anew");
   p.scene = parse_scene(ck.resolved_toml, scene_file);
+  // The machine resuming may have less memory than the one that started the run.
+  const RadiusStats radii = radius_stats(ck.system.state.R);
+  check_memory(estimate_memory(p.scene, double(ck.system.state.size()), ck.box.lz, radii.mean,
+                               radii.max, false),
+               file.string());
   check_series_resumable(p.out / "timeseries.csv", ck.system.steps, p.scene.run.settle_check_every);
   viz::check_frames_resumable(p.scene, p.out, ck.loop.frame_times.size());
   p.run_id = ck.run_id;
@@ -396,7 +401,7 @@ int cmd_run(const RunRequest& req) {
   observers.add(&console);
   observers.add(&timeseries);
   observers.add(outputs.get());
-  observers.add(&fresh);      // last: after the first frame and sample were written
+  observers.add(&fresh);  // last: after the first frame and sample were written
   {
     char buf[256];
     std::snprintf(buf, sizeof buf,

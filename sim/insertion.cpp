@@ -92,7 +92,7 @@ State insert_random(const std::vector<double>& radii, const Box& box, double den
   const auto cell_index = [&](const Vec3& p, int a) {
     return clamp_index(std::floor(p[a] / (L[a] / n[a])), n[a]);
   };
-  std::vector<std::vector<std::uint32_t>> grid(std::size_t(n[0]) * n[1] * n[2]);
+  std::vector<std::vector<std::uint32_t>> grid(g.total());
   for (std::size_t k = 0; k < radii.size(); ++k) {
     const double R = radii[k];
     bool placed = false;

@@ -42,7 +42,7 @@ void NeighbourList::build(const State& s, const Box& box) {
 
   // Counting sort of particles into cells: contiguous, ascending index within each cell.
   std::vector<std::uint32_t> cell_of(N);
-  cell_start_.assign(std::size_t(nx) * ny * nz + 1, 0);
+  cell_start_.assign(g.total() + 1, 0);
   for (std::size_t i = 0; i < N; ++i) {
     const Vec3& p = s.x[i];
     const int c = (index_along(p.z(), hz, nz) * ny + index_along(p.y(), hy, ny)) * nx +

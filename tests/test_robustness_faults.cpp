@@ -274,6 +274,41 @@ TEST_CASE("cli: a scene needing more memory than the machine is refused at once 
   CHECK(contains(r.output, "COHPACK_MEMORY_LIMIT = 'lots': expected a number of bytes > 0"));
 }
 
+TEST_CASE("cli: resuming on a machine with too little memory is refused", "[robustness][cli]") {
+  const fs::path d = temp_dir("rb_resume_memory");
+  std::string t =
+      tiny_scene("resume", "\n[output]\nsnapshots = false\nplots = false\nmovie = false\n");
+  t.replace(t.find("t_end = 2e-3"), 12, "t_end = 0.05\nsettle_check_every = 100");
+  const fs::path scene = write(d, "s.toml", t);
+  const fs::path out = d / "out";
+  REQUIRE(cohpack::test::run_and_signal({"run", scene.string(), "--out", out.string()}, out, 3,
+                                        SIGINT) == 130);
+  const Result r = run_cohpack("--version >/dev/null && COHPACK_MEMORY_LIMIT=100M " +
+                               shell_quote(COHPACK_BINARY) + " run --resume " + out.string());
+  INFO(r.output);
+  CHECK(r.code == 2);
+  CHECK(contains(r.output, (out / "checkpoint.bin").string() + ": the run would need about "));
+  CHECK(cli("run --resume " + out.string()).code == 0);
+}
+
+TEST_CASE("cli: runs with extreme physical values end with exit 0 or 3, a stop line",
+          "[robustness][cli]") {
+  const fs::path d = temp_dir("rb_extreme_runs");
+  const fs::path scene =
+      write(d, "s.toml",
+            tiny_scene("x", "\n[output]\nsnapshots = false\nplots = false\nmovie = false\n"));
+  for (const std::string set :
+       {"gravity.g=[1e300,0.0,1e300]", "contact.hamaker=1e300", "material.density=1e300",
+        "contact.h_min=5e-324", "contact.cohesion_energy_density=1e300", "contact.vdw_cutoff=1.0",
+        "material.friction=1e300"}) {
+    const Result r = cli("run " + scene.string() + " --set '" + set + "' --out " +
+                         (d / "o").string() + " --force");
+    INFO(set << "\n" << r.output);
+    CHECK((r.code == 0 || r.code == 3));
+    CHECK(contains(r.output, "stopped: "));
+  }
+}
+
 TEST_CASE("cli: an allocation failure the estimate did not foresee exits 2 with a message",
           "[robustness][cli]") {
 #if defined(__SANITIZE_ADDRESS__)
