@@ -6,6 +6,7 @@
 #include <cmath>
 #include <csignal>
 #include <cstdio>
+#include <exception>
 #include <fstream>
 #include <iostream>
 #include <limits>
@@ -23,6 +24,8 @@
 #include "sim/check.hpp"
 #include "sim/checkpoint.hpp"
 #include "sim/fileio.hpp"
+#include "sim/input_file.hpp"
+#include "sim/memory.hpp"
 #include "sim/run.hpp"
 #include "sim/run_folder.hpp"
 #include "sim/state_io.hpp"
@@ -44,12 +47,6 @@ extern "C" void on_signal(int sig) {
   g_interrupt.store(true);
 }
 
-// From its construction to the process's exit, the signals that stop a run or a sweep cleanly (a
-// checkpoint, the outputs, exit 130) raise g_interrupt: Ctrl-C, kill, a hung-up terminal, and a
-// closed standard output (SIGPIPE: `cohpack run ... | head -1` stops the run rather than letting
-// it run on unread). A SIGHUP that was ignored when cohpack started (nohup) stays ignored. They are
-// never restored: a signal between the outputs and the exit (the sweep forwards the Ctrl-C its
-// runs got too; Slurm signals every process of a job) must not kill a finished command.
 // An option's value must be a finite number above `min` (or at least `min` when `inclusive`):
 // CLI11's PositiveNumber lets NaN through (every comparison with it is false) and names DBL_MAX.
 CLI::Validator finite_number(double min, bool inclusive, const std::string& expected) {
@@ -68,11 +65,41 @@ CLI::Validator positive_finite(const std::string& expected) {
   return finite_number(0, false, expected);
 }
 
+// The signals that stop a command (exit 130) instead of killing it: Ctrl-C, Ctrl-\, kill, a
+// hung-up terminal, the user signals (Slurm's --signal), an alarm and the CPU time limit. Only
+// SIGKILL and the signals of a crash end cohpack otherwise.
+constexpr int kStopSignals[] = {SIGINT,  SIGTERM, SIGHUP,  SIGQUIT,
+                                SIGUSR1, SIGUSR2, SIGALRM, SIGXCPU};
+
+// Until a command takes them over (StopSignals), a stop signal ends it at once with exit 130,
+// after removing the temporaries of the files being written (sim/fileio.hpp): each output keeps
+// its previous content, as a failed write leaves it.
+extern "C" void quit_on_signal(int) {
+  remove_temporaries_in_progress();
+  _exit(kInterrupted);
+}
+
+// From main's start: every stop signal quits (a SIGHUP ignored when cohpack started, nohup,
+// stays ignored), and a closed standard output makes writes to it fail (EPIPE) rather than kill
+// (`cohpack check ... | head -1`); a run or sweep stops cleanly on it instead (StopSignals).
+void quit_on_stop_signals() {
+  for (const int sig : kStopSignals)
+    if (std::signal(sig, quit_on_signal) == SIG_IGN && sig == SIGHUP) std::signal(sig, SIG_IGN);
+  std::signal(SIGPIPE, SIG_IGN);
+}
+
+// From its construction to the process's exit, the stop signals stop a run, a sweep or a movie
+// cleanly (a checkpoint, the outputs, exit 130): they raise g_interrupt, and so does a closed
+// standard output (SIGPIPE: `cohpack run ... | head -1` stops the run rather than letting it run
+// on unread). A SIGHUP ignored when cohpack started stays ignored. They are never restored: a
+// signal between the outputs and the exit (the sweep forwards the Ctrl-C its runs got too; Slurm
+// signals every process of a job) must not kill a finished command.
 class StopSignals {
  public:
   StopSignals() {
-    for (const int sig : {SIGINT, SIGTERM, SIGHUP, SIGPIPE})
+    for (const int sig : kStopSignals)
       if (std::signal(sig, on_signal) == SIG_IGN && sig == SIGHUP) std::signal(sig, SIG_IGN);
+    std::signal(SIGPIPE, on_signal);
   }
   StopSignals(const StopSignals&) = delete;
   StopSignals& operator=(const StopSignals&) = delete;
@@ -89,6 +116,16 @@ std::string interrupted_by(int sig) {
       return "interrupted by SIGHUP (the terminal hung up)";
     case SIGPIPE:
       return "interrupted by SIGPIPE (standard output was closed)";
+    case SIGQUIT:
+      return "interrupted by SIGQUIT";
+    case SIGUSR1:
+      return "interrupted by SIGUSR1";
+    case SIGUSR2:
+      return "interrupted by SIGUSR2";
+    case SIGALRM:
+      return "interrupted by SIGALRM";
+    case SIGXCPU:
+      return "interrupted by SIGXCPU (the CPU time limit)";
     default:
       return "interrupted by a signal";
   }
@@ -187,12 +224,15 @@ class FreshStart : public RunObserver {
 // same run (same run.name) overwrites its own outputs.
 void refuse_foreign_results(const std::filesystem::path& out, const std::string& name, bool force) {
   const std::filesystem::path previous = out / "scene.toml";
-  if (force || !std::filesystem::exists(previous)) return;
-  std::string other;
-  try {
-    other = toml::parse_file(previous.string())["run"]["name"].value_or(std::string());
-  } catch (const toml::parse_error&) {
-    other = "(unreadable scene.toml)";
+  // A path the system cannot look at (too long, a link loop) fails as an output below (exit 4).
+  std::error_code ec;
+  if (force || !std::filesystem::exists(previous, ec)) return;
+  std::string other = "(unreadable scene.toml)";
+  if (unreadable_input(previous, kMaxSceneBytes).empty()) {
+    try {
+      other = toml::parse_file(previous.string())["run"]["name"].value_or(std::string());
+    } catch (const toml::parse_error&) {
+    }
   }
   if (other != name)
     throw OutputError(out.string() + " holds the results of run '" + other + "', not of '" + name +
@@ -293,6 +333,11 @@ PreparedRun prepare_resume(const RunRequest& req) {
                      ": written when the run failed (see its log.txt and summary.json); it is "
                      "for inspection, not for resuming: fix the scene and start the run anew");
   p.scene = parse_scene(ck.resolved_toml, scene_file);
+  // The machine resuming may have less memory than the one that started the run.
+  const RadiusStats radii = radius_stats(ck.system.state.R);
+  check_memory(estimate_memory(p.scene, double(ck.system.state.size()), ck.box.lz, radii.mean,
+                               radii.max, false),
+               file.string());
   check_series_resumable(p.out / "timeseries.csv", ck.system.steps, p.scene.run.settle_check_every);
   viz::check_frames_resumable(p.scene, p.out, ck.loop.frame_times.size());
   p.run_id = ck.run_id;
@@ -314,8 +359,11 @@ int cmd_run(const RunRequest& req) {
   const bool resuming = !req.resume_dir.empty();
   std::optional<FolderLock> lock;  // held until the run has written its last output
   if (resuming) {
-    if (!std::filesystem::is_directory(req.resume_dir))
-      throw InputError("--resume " + req.resume_dir + ": no such run folder");
+    std::error_code ec;
+    if (!std::filesystem::is_directory(req.resume_dir, ec))
+      throw InputError(
+          "--resume " + req.resume_dir + ": " +
+          (ec && ec != std::errc::no_such_file_or_directory ? ec.message() : "no such run folder"));
     // Answered without the lock, so a finished run's folder says so even when read-only.
     if (const FolderState folder = read_folder_state(req.resume_dir); folder.finished()) {
       std::cout << req.resume_dir << ": the run has already finished (" << *folder.stop_reason
@@ -345,6 +393,10 @@ int cmd_run(const RunRequest& req) {
   }
   const std::filesystem::path& out = p.out;
   const std::unique_ptr<RunObserver> outputs = viz::make_output_observer(scene, out);
+  // From the first write to the folder on, a stop signal stops the run cleanly (at its first
+  // step at the latest: a checkpoint and the outputs) rather than ending it between two files;
+  // before the first line printed, which may find stdout closed.
+  const StopSignals signals;
   ensure_directory(out);
   if (!resuming) {
     lock.emplace(out);
@@ -369,8 +421,7 @@ int cmd_run(const RunRequest& req) {
   observers.add(&console);
   observers.add(&timeseries);
   observers.add(outputs.get());
-  observers.add(&fresh);      // last: after the first frame and sample were written
-  const StopSignals signals;  // before the first line printed, which may find stdout closed
+  observers.add(&fresh);  // last: after the first frame and sample were written
   {
     char buf[256];
     std::snprintf(buf, sizeof buf,
@@ -487,10 +538,12 @@ StateContext state_context(const std::filesystem::path& state, const std::string
   StateContext ctx;
   // A run folder holds summary.json; a frame sits one level down, in frames/.
   std::filesystem::path summary_file = state.parent_path() / "summary.json";
-  if (!std::filesystem::exists(summary_file))
+  std::error_code ec;
+  if (!std::filesystem::exists(summary_file, ec))
     summary_file = state.parent_path().parent_path() / "summary.json";
   nlohmann::json summary;
-  if (std::filesystem::exists(summary_file)) {
+  if (std::filesystem::exists(summary_file, ec)) {
+    require_data_file(summary_file, "the run's summary");
     std::ifstream in(summary_file);
     try {
       summary = nlohmann::json::parse(in);
@@ -551,7 +604,7 @@ int cmd_analyze(const AnalyzeRequest& req) {
   const bool json = req.json;
   const double density = req.density;
   const std::filesystem::path path(state);
-  if (!std::filesystem::is_regular_file(path)) throw InputError(state + ": no such state file");
+  require_data_file(path, "the state");
   const bool frame = path.extension() == ".vtp";
   if (!frame && path.extension() != ".csv")
     throw InputError(state + ": expected a state CSV (.csv) or a particle frame (.vtp)");
@@ -778,9 +831,24 @@ int main(int argc, char** argv) {
   // A file size limit (ulimit -f) must fail the write (exit 4, a message naming the file), not
   // kill the process and leave a temporary behind.
   std::signal(SIGXFSZ, SIG_IGN);
-  // Nor may a closed standard output (`cohpack check ... | head -1`): writes to it then fail
-  // with EPIPE. A run or sweep stops cleanly on it instead (StopSignals).
-  std::signal(SIGPIPE, SIG_IGN);
+  quit_on_stop_signals();
+  // An exception no handler below sees (one thrown in a solver thread or a destructor) ends the
+  // command with its message and exit 2 too, not with abort().
+  std::set_terminate([] {
+    std::string what = "an unknown exception";
+    if (const std::exception_ptr e = std::current_exception()) {
+      try {
+        std::rethrow_exception(e);
+      } catch (const std::exception& x) {
+        what = x.what();
+      } catch (...) {
+      }
+    }
+    remove_temporaries_in_progress();
+    std::fprintf(stderr, "error: %s (unexpected: please report it with the command)\n",
+                 what.c_str());
+    std::_Exit(kBadInput);
+  });
   CLI::App app{"cohpack: DEM packing of cohesive micro-sized particles"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "cohpack 0.1");
@@ -926,8 +994,22 @@ int main(int argc, char** argv) {
       o.fps = movie_fps;
       std::tie(o.width, o.height) = viz::parse_image_size(movie_size);
       o.ssao = !movie_no_ssao;
-      const viz::MovieResult m = viz::write_movie(movie_dir, movie_file, o, movie_progress_bar());
-      std::cout << movie_line(m, o.fps) << "\n";
+      // A stop signal abandons the movie after the frame being rendered (its temporary and the
+      // ffmpeg child are cleaned up by write_movie): an earlier movie stays as it was.
+      const StopSignals signals;
+      struct MovieStopped {};
+      const viz::MovieProgress bar = movie_progress_bar();
+      try {
+        const viz::MovieResult m = viz::write_movie(
+            movie_dir, movie_file, o, [&](std::size_t done, std::size_t total, double seconds) {
+              if (g_interrupt.load()) throw MovieStopped{};
+              bar(done, total, seconds);
+            });
+        std::cout << movie_line(m, o.fps) << "\n";
+      } catch (const MovieStopped&) {
+        std::cerr << "movie: " << interrupted_by(g_signal.load()) << "; nothing written\n";
+        return kInterrupted;
+      }
       return kOk;
     }
     if (*render) {
@@ -949,6 +1031,22 @@ int main(int argc, char** argv) {
   } catch (const OutputError& e) {
     std::cerr << "error: " << e.what() << "\n";
     return kOutput;
+  } catch (const std::bad_alloc&) {
+    // An allocation the scene's estimate (sim/memory.hpp) did not foresee, or other processes
+    // took the memory meanwhile.
+    std::cerr << "error: out of memory (" << bytes_text(memory_limit().bytes) << ", "
+              << memory_limit().source
+              << "): the input needs more than the machine has free; use fewer particles or a "
+                 "smaller box\n";
+    return kBadInput;
+  } catch (const std::filesystem::filesystem_error& e) {
+    // A path the command was given that the system refuses to look at (too long, a symbolic link
+    // loop, a component that is not a folder): the writes themselves report exit 4 by name.
+    std::cerr << "error: " << e.path1().string() << ": " << e.code().message() << "\n";
+    return kBadInput;
+  } catch (const std::exception& e) {
+    std::cerr << "error: " << e.what() << " (unexpected: please report it with the command)\n";
+    return kBadInput;
   }
   return kBadInput;
 }
