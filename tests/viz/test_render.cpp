@@ -197,6 +197,7 @@ TEST_CASE("colour-bar labels: distinct and round for any range, one value for a 
   SECTION("0..1: 0, 0.2, ..., 1") {
     const auto l = viz::colour_bar_labels(0, 1, false);
     CHECK(l.labels == std::vector<std::string>{"0", "0.2", "0.4", "0.6", "0.8", "1"});
+    CHECK(l.title_note.empty());
   }
   SECTION("hundreds and thousands as numbers, not 1e+02..4e+02; a symmetric range with 0") {
     CHECK(viz::colour_bar_labels(0, 460, false).labels ==
@@ -205,7 +206,6 @@ TEST_CASE("colour-bar labels: distinct and round for any range, one value for a 
           std::vector<std::string>{"-500", "-250", "0", "250", "500"});
     CHECK(viz::colour_bar_labels(0, 2.4e4, false).labels ==
           std::vector<std::string>{"0", "5000", "10000", "15000", "20000"});
-    CHECK(l.title_note.empty());
   }
   SECTION("a 0.5% range (a bed at rest coloured by its weight) reads as offsets") {
     // The old bar printed 1.37e-07, 1.37e-07, 1.36e-07, 1.36e-07, 1.36e-07 here.
