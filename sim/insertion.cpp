@@ -21,7 +21,9 @@ RadiusStats radius_stats(const std::vector<double>& radii) {
   }
   s.mean = sum / double(radii.size());
   for (double r : radii) sum2 += (r - s.mean) * (r - s.mean);
-  s.std = radii.size() > 1 ? std::sqrt(sum2 / double(radii.size() - 1)) : 0.0;
+  // Equal radii have no spread (sum / N rounds, so the deviations from the mean would not all
+  // be 0: a mono bed printed a std of 1.8e-19 m).
+  s.std = radii.size() > 1 && s.min < s.max ? std::sqrt(sum2 / double(radii.size() - 1)) : 0.0;
   return s;
 }
 

@@ -630,7 +630,7 @@ TEST_CASE("insertion: radii distributions", "[system]") {
     CHECK(std::all_of(r.begin(), r.end(), [R](double x) { return x == R; }));
     const RadiusStats st = radius_stats(r);
     CHECK(st.mean == Approx(R).epsilon(1e-14));
-    CHECK(st.std < 1e-12 * R);
+    CHECK(st.std == 0);  // exactly: the log and summary.json print 0, not 1.8e-19 m
     CHECK(st.min == R);
     CHECK(st.max == R);
   }
