@@ -16,7 +16,7 @@ build="${COHPACK_PORTABLE_BUILD:-build-portable}"
 cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release -DCOHPACK_NATIVE=OFF >/dev/null
 cmake --build "$build" -j "${COHPACK_JOBS:-$(nproc)}" --target cohpack_tests
 cd "$build"
-if grep -q -- '-march=native' CMakeCache.txt sim/CMakeFiles/cohpack_sim.dir/flags.make; then
+if grep -q -- '-march=native' sim/CMakeFiles/cohpack_sim.dir/flags.make; then
   echo "portable.sh: $build still compiles with -march=native" >&2
   exit 1
 fi
