@@ -64,6 +64,7 @@ add_executable(scene_fuzzer
   ${COHPACK_ROOT}/sim/material.cpp
   ${COHPACK_ROOT}/sim/text.cpp
   ${COHPACK_ROOT}/sim/frame_arrays.cpp
+  ${COHPACK_ROOT}/sim/fileio.cpp
 )
 target_include_directories(scene_fuzzer PRIVATE ${COHPACK_ROOT})
 target_include_directories(scene_fuzzer SYSTEM BEFORE PRIVATE ${COHPACK_FUZZ_TOMLPP_INCLUDE})
